@@ -159,7 +159,7 @@ def run_scene(source: str, overrides: list[str], duration: float | None = None,
     print(f"laser amplitude {amp * 1e6:.4f} um over the last 20 % of the run")
     c = sim.counts
     print(f"integrator      {c[0]} steps, {c[1]} rejected, {c[2]} Newton iterations")
-    if c[0]:
+    if c[0] and scene.solver.energy_balance:
         print(f"energy residual {sim.energy_report()['residual']:.3e} of the input work")
     print(f"events          {len(sim.events)}: "
           + ", ".join(f"{e.kind}@{e.t:.6g}s" for e in sim.events[:8]))

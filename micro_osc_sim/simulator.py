@@ -208,6 +208,8 @@ class Simulator:
                                                   self.model.p_os[P_ESTAR], self.model.r0))
         self._f_b = 0.0
         self._h = np.array([1e-9, 0.0])
+        self._ladder = tb.new_ladder(n)
+        self._ladder_key = None
         self._init_air_pde()
         self.energy = np.zeros(tb.N_ENERGY)
         self.counts = np.zeros(tb.N_COUNT, dtype=np.int64)
@@ -583,6 +585,7 @@ class Simulator:
         # Steps resolve the drive (1/20 period): the beam is exact for any step, but the
         # energy diagnostic integrates powers that oscillate at twice the drive frequency.
         cst[tb.K_HMAX] = min(sc.solver.dt_max, 2 * math.pi / self._om_d / 20)
+        cst[tb.K_ENERGY] = 1.0 if sc.solver.energy_balance else 0.0
         cst[tb.K_TREF], cst[tb.K_UY0], cst[tb.K_VY0], cst[tb.K_AY] = (self.t, pos[1], vel[1],
                                                                       acc[1])
         cst[tb.K_C] = m.beam.damping_c
@@ -630,6 +633,11 @@ class Simulator:
         if self.scene.solver.method == "reference":
             return self._advance_reference(t_next, dt)
         blocks = []
+        # The ladder cache of step transitions / unit responses holds for one contact point.
+        key = (self._phi_c.tobytes(), self._res_c.tobytes())
+        if key != self._ladder_key:
+            self._ladder[-1][:] = False
+            self._ladder_key = key
         while True:
             t_call, steps_call = self.t, int(self.counts[tb.C_STEPS])
             # Room for every sample up to t_next (a step never stops halfway through its
@@ -649,7 +657,8 @@ class Simulator:
                     beam.piezo_coupling, beam.base_coupling, self._phi_c, self._res_c,
                     self._phi_l, self._res_l, self._hr, self._hi, self._smat, cst, m.p_eo,
                     m.p_os, air, self._h, self._k_next, dt, buf, cap, evb, 64, self.energy,
-                    self.counts, self._pde_p, self._pde_r, self._pde_par, m.qp_log_d, m.qp)
+                    self.counts, self._pde_p, self._pde_r, self._pde_par, m.qp_log_d, m.qp,
+                    self._ladder)
             self.t = t_reached
             self._k_next = int(k_next)
             self.y_o, self.v_o = float(sph[0]), float(sph[1])
@@ -783,6 +792,9 @@ class Simulator:
         stored energy + every dissipation. residual = (input − output) / max(|input|, |D|).
         """
         e = self.energy
+        if not self.scene.solver.energy_balance:
+            return {"tracked": False, "residual": math.nan, "residual_abs": math.nan,
+                    "note": "the energy balance is off (solver.energy_balance = false)"}
         if self.scene.solver.method != "adaptive":
             return {"tracked": False, "residual": math.nan, "residual_abs": math.nan,
                     "note": f"the energy balance is tracked by the default (adaptive) "

@@ -26,12 +26,15 @@ from micro_osc_sim.simulator import Simulator
 
 T_APPROACH = 0.0121  # s, the paper's approach time
 VOLTAGES = (5, 10, 20)
+# The report reproduces the paper's numbers: a tolerance well under what the findings resolve
+# (the scene default, 3e-2, is tuned for real-time runs) and the energy balance as a check.
+PAPER_SOLVER = ("solver.rtol=1e-4", "solver.energy_balance=true")
 
 
 def run_paper_scene(volts: int, duration: float, sample_rate: float, extra=()) -> dict:
     """Run paper_<V>v; return its samples, events, timings and energy report."""
     scene = load_scene(f"paper_{volts}v", [f"laser.sample_rate={sample_rate}",
-                                           f"duration={duration}", *extra])
+                                           f"duration={duration}", *PAPER_SOLVER, *extra])
     sim = Simulator(scene)
     t0 = time.perf_counter()
     s = sim.run()

@@ -28,7 +28,7 @@ from numba import njit
 _TINY = 1e-250  # far below any physical modal amplitude (≈1e-12 kg^½·m), far above subnormals
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _flush(x):
     """x, or 0 when |x| < _TINY (keeps decayed transients out of the subnormal range)."""
     return 0.0 if abs(x) < _TINY else x
@@ -73,17 +73,6 @@ def drive_response(omega, c, omega_drive):
 
 
 @njit(cache=True)
-def _polynomial_particular(phic, f0, f1, base_force, w2, c):
-    """(c0, c1) of the particular q_p = c0 + c1 τ for forcing p0 + p1 τ.
-
-    p0 = φ_c F0 − Γ a_u, p1 = φ_c F1: then c1 = p1/ω², c0 = (p0 − C ω² c1)/ω².
-    """
-    c1 = phic * f1 / w2
-    c0 = (phic * f0 + base_force - c * w2 * c1) / w2
-    return c0, c1
-
-
-@njit(cache=True)
 def transitions(omega, c, h, out):
     """Fill out[i] with exp(A_i h) of every mode (see mode_transition); return exp(−h/C).
 
@@ -121,12 +110,22 @@ def advance_modes_p(q, qd, z, t0, h, ptab, e_res, omega, c, b, gam, phic, hr, hi
     """``advance_modes`` with the step's transitions precomputed (``transitions``)."""
     th0 = om_d * t0 + ph
     th1 = th0 + om_d * h
-    s0, co0 = math.sin(th0), math.cos(th0)
-    s1, co1 = math.sin(th1), math.cos(th1)
+    advance_modes_sc(q, qd, z, h, ptab, e_res, omega, c, b, gam, phic, hr, hi, kv, om_d,
+                     math.sin(th0), math.cos(th0), math.sin(th1), math.cos(th1), f0, f1, a_u)
+
+
+@njit(cache=True)
+def advance_modes_sc(q, qd, z, h, ptab, e_res, omega, c, b, gam, phic, hr, hi, kv, om_d,
+                     s0, co0, s1, co1, f0, f1, a_u):
+    """``advance_modes_p`` with sin/cos of the drive phase at both ends given (s0, co0 at t0;
+    s1, co1 at t0 + h): the integrator evaluates them once per node for every piece."""
     for i in range(omega.shape[0]):
         w2 = omega[i] * omega[i]
+        iw = 1.0 / w2
         bkv = b[i] * kv
-        c0, c1 = _polynomial_particular(phic[i], f0, f1, -gam[i] * a_u, w2, c)
+        # Particular of the linear forcing φ_c (f0 + f1 τ) − Γ a_u: c0 + c1 τ.
+        c1 = phic[i] * f1 * iw
+        c0 = (phic[i] * f0 - gam[i] * a_u) * iw - c * c1
         # Drive particular b kV Im[H e^{iθ}] and its rate b kV Ω Re[H e^{iθ}], at τ = 0 and h.
         qp0 = bkv * (hr[i] * s0 + hi[i] * co0) + c0
         qdp0 = bkv * om_d * (hr[i] * co0 - hi[i] * s0) + c1
@@ -136,23 +135,17 @@ def advance_modes_p(q, qd, z, t0, h, ptab, e_res, omega, c, b, gam, phic, hr, hi
         dqd = qd[i] - qdp0
         q[i] = _flush(ptab[i, 0] * dq + ptab[i, 1] * dqd + qp1)
         qd[i] = _flush(ptab[i, 2] * dq + ptab[i, 3] * dqd + qdp1)
-    _advance_residual(z, t0, h, c, kv, om_d, ph, f0, f1, a_u, e_res)
-
-
-@njit(cache=True)
-def _advance_residual(z, t0, h, c, kv, om_d, ph, f0, f1, a_u, e):
-    """Residual lags C ż_j + z_j = f_j: piezo kv sin θ, force f0 + f1 τ, base −a_u."""
-    th1 = om_d * (t0 + h) + ph
+    # Residual lags C ż_j + z_j = f_j: piezo kv sin θ, force f0 + f1 τ, base −a_u.
     if c <= 0.0:
-        z[0] = kv * math.sin(th1)
+        z[0] = kv * s1
         z[1] = f0 + f1 * h
         z[2] = -a_u
         return
     # Steady sinusoid of the first-order lag: kv Im[e^{iθ}/(1 + iCΩ)].
     g = 1.0 / (1.0 + (c * om_d) ** 2)
-    th0 = om_d * t0 + ph
-    zp0 = kv * g * (math.sin(th0) - c * om_d * math.cos(th0))
-    zp1 = kv * g * (math.sin(th1) - c * om_d * math.cos(th1))
+    zp0 = kv * g * (s0 - c * om_d * co0)
+    zp1 = kv * g * (s1 - c * om_d * co1)
+    e = e_res
     z[0] = _flush(e * (z[0] - zp0) + zp1)
     # Polynomial forcing f0 + f1 τ: particular (f0 − C f1) + f1 τ.
     zf0 = f0 - c * f1

@@ -60,6 +60,8 @@ def plan_axis(t0: float, x0: float, v0: float, target: float, v_max: float, a_ma
     vp = min(v_max, math.sqrt(a_max * dist + 0.5 * u * u))
     if u > v_max:  # the new command is slower than the current motion: slow down first
         vp = v_max
+    if not vp > 0.0:
+        return pieces  # |d| ~ 1e-308 m: a_max·|d| underflows, no profile is representable
     d_acc = abs(vp * vp - u * u) / (2 * a_max)
     d_dec = vp * vp / (2 * a_max)
     d_cruise = max(dist - d_acc - d_dec, 0.0)

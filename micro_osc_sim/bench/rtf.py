@@ -32,7 +32,10 @@ from micro_osc_sim.bench.machine import machine_info
 T_APPROACH = 0.0121  # s
 SCENES = ("paper_5v", "paper_10v", "paper_20v", "free_beam")
 FIDELITY = [
-    ("default (quasi_static, residual on, all modes < 2.5e5 rad/s)", []),
+    ("default (quasi_static, residual on, all modes < 2.5e5 rad/s, rtol 3e-2)", []),
+    ("energy_balance=on", ["solver.energy_balance=true"]),
+    ("rtol=1e-2", ["solver.rtol=1e-2"]),
+    ("rtol=1e-4 (the paper report's)", ["solver.rtol=1e-4"]),
     ("air_film=off", ["model.air_film='off'"]),
     ("air_film=pde", ["model.air_film='pde'"]),
     ("residual_flexibility=off", ["model.residual_flexibility=false"]),

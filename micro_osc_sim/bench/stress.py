@@ -156,6 +156,8 @@ def case_from_params(p: dict) -> Case:
         ov.append(f"model.n_modes={p['n_modes']}")
     method = p.get("method", "adaptive")
     ov.append(f"solver.method='{method}'")
+    if method == "adaptive":
+        ov.append("solver.energy_balance=true")  # the outcome includes the energy residual
     if "rtol" in p:
         ov.append(f"solver.rtol={p['rtol']!r}")
     if "atol" in p:

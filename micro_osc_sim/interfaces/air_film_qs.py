@@ -132,7 +132,7 @@ def build_air_qs_table(
     return AirQSTable(float(ln_h[0]), float(ln_h[1] - ln_h[0]), ln_g, slope)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def air_qs_damping(h_c, ln_hc0, dln_hc, ln_g, slope):
     """(G [N s/m], dG/dh_c [N s/m^2]) at air gap h_c > 0 [m] from an ``AirQSTable``.
 

@@ -32,7 +32,7 @@ def effective_modulus(E1, nu1, E2, nu2):
     return 1.0 / ((1.0 - nu1 * nu1) / E1 + (1.0 - nu2 * nu2) / E2)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hertz_force(g, E_star, r0):
     """Hertz force on the upper body (N, <= 0): -(4/3) E* sqrt(r0) delta^1.5, delta = max(-g, 0).
 
@@ -44,7 +44,7 @@ def hertz_force(g, E_star, r0):
     return -(4.0 / 3.0) * E_star * np.sqrt(r0) * d * np.sqrt(d)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hertz_stiffness(g, E_star, r0):
     """Hertz contact stiffness k = dF_H/d delta = 2 E* sqrt(r0 delta) (N/m, >= 0).
 
@@ -64,7 +64,7 @@ def hertz_energy(g, E_star, r0):
     return (8.0 / 15.0) * E_star * np.sqrt(r0) * d * d * np.sqrt(d)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def damping_coefficient(gdot, v_imp, C_close, C_open, reading, v_imp_min):
     """Impact damping coefficient C_m = C_coef * max(|v_imp|, v_imp_min) (N s/m).
 
@@ -81,7 +81,7 @@ def damping_coefficient(gdot, v_imp, C_close, C_open, reading, v_imp_min):
     return coef * v
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def impact_damping_force(gdot, v_imp, C_close, C_open, reading, v_imp_min):
     """(F_d [N], dF_d/dgdot [N s/m]) on the upper body: F_d = +C_m gdot (eqs. 17, 38)."""
     cm = damping_coefficient(gdot, v_imp, C_close, C_open, reading, v_imp_min)

@@ -33,7 +33,7 @@ def squeeze_coefficient(h, r2, mu, r0, h_min):
     return squeeze_coefficient_partials(h, r2, mu, r0, h_min)[0]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def squeeze_coefficient_partials(h, r2, mu, r0, h_min):
     """(c [N s/m], dc/dh [N s/m^2], dc/dr2 [N s/m^2]) of eq. (27) with h -> max(h, h_min).
 

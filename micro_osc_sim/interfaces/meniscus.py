@@ -161,7 +161,7 @@ def bridge_exists(h, r0, r1, theta_c):
     return meniscus_geometry(h, r0, r1, theta_c)[2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _force_of_r2(h, r2, r0, r1, gamma):
     """F_cap and its partials (dF/dr2, dF/dh at fixed r2) for given r2; clamped at 0 (N)."""
     delta = -h if h < 0.0 else 0.0

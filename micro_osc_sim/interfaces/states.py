@@ -29,6 +29,7 @@ P_* index constants below and docs/physics_interfaces.md.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import numpy as np
@@ -42,11 +43,13 @@ from micro_osc_sim.interfaces.contact import (
     hertz_stiffness,
     impact_damping_force,
 )
-from micro_osc_sim.interfaces.lubrication import H_MIN_DEFAULT, bridge_squeeze
+from micro_osc_sim.interfaces.lubrication import H_MIN_DEFAULT, squeeze_coefficient_partials
 from micro_osc_sim.interfaces.meniscus import (
+    _alpha_where_r2_is,
+    _consts,
+    _force_of_r2,
     bridge_exists,
     capillary_energy,
-    capillary_force_dh,
     kelvin_radius,
     rupture_gap,
 )
@@ -74,7 +77,15 @@ P_AIR_FLYING = 13   # 1: simulator applies the air film in FLYING (os: after lif
 P_HRUPT = 14        # derived: rupture gap h_rupture (r2 = 0), m
 P_GENTER = 15       # derived: FLYING -> DIVING gap g_enter = min(films, h_rupture) - band, m
 P_ENTER_DIVING = 16  # derived: 1 if g_enter > 0 (bridge forms before the solids meet)
-N_PARAMS = 17
+# Derived constants of the closed-form bridge geometry (``bridge_constants``), so that a force
+# evaluation costs two square roots instead of ~18 trigonometric calls.
+P_RGM = 17          # R_g - r0, m
+P_RG = 18           # R_g, m
+P_COS_PSI, P_SIN_PSI = 19, 20        # of the phase psi of eq. (10)'s closed form
+P_COS_T, P_SIN_T = 21, 22            # of theta_c
+P_X_RUPT, P_X_HALF = 23, 24          # x = sin^2((alpha + psi)/2) at alpha_rupture, at pi/2
+P_SA_RUPT, P_CA_RUPT = 25, 26        # sin, cos of alpha_rupture
+N_PARAMS = 27
 
 #: Named defaults (SI) of the builder; PHYSICS.md §2.
 DEFAULTS: dict[str, float | str] = {
@@ -148,10 +159,71 @@ def interface_params(interface: str, values: Mapping[str, float | str] | None = 
     g_enter = min(films, h_r) - band
     p[P_GENTER] = g_enter
     p[P_ENTER_DIVING] = 1.0 if g_enter > 0.0 else 0.0
+    bridge_constants(p)
     return p
 
 
-@njit(cache=True)
+def bridge_constants(p: np.ndarray) -> None:
+    """Fill P_RGM … P_CA_RUPT from r0, r_K, theta_c (the meniscus geometry's fixed parts).
+
+    meniscus_geometry: alpha = 2 asin(sqrt x) - psi with x = (R_g - r0 - h)/(2 R_g), clamped to
+    [alpha_rupture, pi/2]. With beta = (alpha + psi)/2, sin beta = sqrt x, cos beta = sqrt(1 - x),
+    so sin and cos of alpha follow algebraically (``_bridge_geometry``).
+    """
+    r0, r1, theta = p[P_R0], p[P_RK], p[P_THETA]
+    p[P_COS_T], p[P_SIN_T] = math.cos(theta), math.sin(theta)
+    if r1 <= 0.0:
+        p[P_RGM] = p[P_RG] = p[P_X_RUPT] = p[P_X_HALF] = p[P_SA_RUPT] = p[P_CA_RUPT] = 0.0
+        p[P_COS_PSI], p[P_SIN_PSI] = 1.0, 0.0
+        return
+    rgm, rg, psi = _consts(r0, r1, theta)
+    a_r = float(_alpha_where_r2_is(r0, r1, theta, 1.0))
+    p[P_RGM], p[P_RG] = rgm, rg
+    p[P_COS_PSI], p[P_SIN_PSI] = math.cos(psi), math.sin(psi)
+    p[P_X_RUPT] = math.sin(0.5 * (a_r + psi)) ** 2
+    p[P_X_HALF] = math.sin(0.5 * (0.5 * math.pi + psi)) ** 2
+    p[P_SA_RUPT], p[P_CA_RUPT] = math.sin(a_r), math.cos(a_r)
+
+
+@njit(cache=True, inline="always")
+def _bridge_geometry(g, p):
+    """(r2 [m], dr2/dg [-], exists) of the toroidal bridge at solid gap g (m), eqs. (10-11).
+
+    The same geometry as ``meniscus.meniscus_geometry_dh`` (tested equal to round-off), from
+    the constants of ``bridge_constants``.
+    """
+    r0, r1 = p[P_R0], p[P_RK]
+    if r1 <= 0.0 or g >= p[P_HRUPT]:
+        return 0.0, 0.0, False
+    x = (p[P_RGM] - g) / (2.0 * p[P_RG])
+    interior = True
+    if x <= p[P_X_RUPT]:
+        sa, ca = p[P_SA_RUPT], p[P_CA_RUPT]
+    elif x >= p[P_X_HALF]:
+        sa, ca = 1.0, 0.0
+        interior = False  # alpha held at pi/2: r2 no longer depends on g
+    else:
+        sb = math.sqrt(x)
+        cb = math.sqrt(1.0 - x)
+        s2 = 2.0 * sb * cb       # sin(alpha + psi)
+        c2 = 1.0 - 2.0 * x       # cos(alpha + psi)
+        sa = s2 * p[P_COS_PSI] - c2 * p[P_SIN_PSI]
+        ca = c2 * p[P_COS_PSI] + s2 * p[P_SIN_PSI]
+    ct, st = p[P_COS_T], p[P_SIN_T]
+    sat = sa * ct + ca * st      # sin(alpha + theta_c)
+    r2 = r0 * sa - r1 * (1.0 - sat)
+    if r2 <= 0.0:
+        return 0.0, 0.0, False
+    if not interior:
+        return r2, 0.0, True
+    dh_dalpha = -2.0 * r1 * sat - r0 * sa
+    if dh_dalpha >= 0.0:
+        return r2, 0.0, True
+    cat = ca * ct - sa * st      # cos(alpha + theta_c)
+    return r2, (r0 * ca + r1 * cat) / dh_dalpha, True
+
+
+@njit(cache=True, inline="always")
 def interface_force(state, g, gdot, v_imp, p):
     """Interface force on the upper body and its partials: (F [N], dF/dg [N/m], dF/dgdot [N s/m]).
 
@@ -161,9 +233,16 @@ def interface_force(state, g, gdot, v_imp, p):
     if state == FLYING:
         return 0.0, 0.0, 0.0
     r0 = p[P_R0]
-    f_cap, dfcap = capillary_force_dh(g, r0, p[P_RK], p[P_GAMMA], p[P_THETA])
+    r2, dr2, ok = _bridge_geometry(g, p)
+    f_cap = dfcap = 0.0
+    if ok:
+        f_cap, df_dr2, df_dh = _force_of_r2(g, r2, r0, p[P_RK], p[P_GAMMA])
+        dfcap = df_dh + df_dr2 * dr2
     if state == DIVING:
-        c, dc = bridge_squeeze(g, r0, p[P_RK], p[P_THETA], p[P_MU], p[P_HMIN])
+        if not ok:
+            return f_cap, dfcap, 0.0
+        c, dc_dh, dc_dr2 = squeeze_coefficient_partials(g, r2, p[P_MU], r0, p[P_HMIN])
+        dc = dc_dh + dc_dr2 * dr2
         return f_cap + c * gdot, dfcap + dc * gdot, c
     # CONTACT
     f_h = hertz_force(g, p[P_ESTAR], r0)

@@ -220,10 +220,16 @@ class SolverCfg(Strict):
 
     method: Literal["adaptive", "fixed", "reference"] = Field("adaptive",
                                                               description="integrator")
-    rtol: float = F(1e-4, "-", "relative tolerance (adaptive, reference)", gt=0, lt=1)
+    # 3e-2: laser error ≈ 1.2–1.4e-3 over the paper's 10 ms contact window at 5 and 20 V
+    # (docs/benchmarks.md, `micro-osc-sim bench work-precision`): the fastest setting with a
+    # wide margin under 1 %. Tighter for studies of single impacts.
+    rtol: float = F(3e-2, "-", "relative tolerance (adaptive, reference)", gt=0, lt=1)
     atol: float = F(1e-12, "m", "absolute position tolerance", gt=0)
     dt_fixed: float = F(5e-7, "s", "step of the fixed (paper) method", gt=0, le=1e-3)
     dt_max: float = F(1e-4, "s", "largest step while interacting", gt=0, le=1.0)
+    energy_balance: bool = Field(False, description="integrate the power of every term into "
+                                 "an energy balance (a diagnostic: ~25 % of a contact step's "
+                                 "cost; adaptive integrator only)")
     air_force_fraction: float = F(1e-3, "-",
                                   "a sphere resting under a hovering end-effector is not "
                                   "integrated while the air-film force bound stays below this "

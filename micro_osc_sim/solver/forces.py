@@ -15,7 +15,7 @@ from micro_osc_sim.interfaces.air_film_qs import air_qs_damping
 from micro_osc_sim.interfaces.states import FLYING, interface_force, interface_potential
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def total_force(state, g, gdot, v_imp, p, films, air_on, ln_hc0, dln_hc, ln_g, slope):
     """(F, ∂F/∂g, ∂F/∂ġ) of one interface (N, N/m, N·s/m), air film included when FLYING.
 

@@ -31,7 +31,11 @@ import math
 import numpy as np
 from numba import njit
 
-from micro_osc_sim.beam.propagate import advance_modes, advance_modes_p, transitions
+from micro_osc_sim.beam.propagate import (
+    advance_modes_p,
+    advance_modes_sc,
+    transitions,
+)
 from micro_osc_sim.interfaces.air_film_pde import SCHEME_TRBDF2, air_pde_force, air_pde_step
 from micro_osc_sim.interfaces.air_film_qs import air_qs_damping
 from micro_osc_sim.interfaces.states import (
@@ -66,7 +70,9 @@ K_RTOL, K_ATOL, K_L, K_V, K_HMAX, K_TREF, K_UY0, K_VY0, K_AY, K_C, K_HMIN = rang
 K_PDE, K_DFAIR, K_PDE_HMAX = 22, 23, 24
 # Accepted steps after which a call returns (STATUS_FULL), so the caller can check progress.
 K_MAXSTEPS = 25
-N_CST = 26
+# 1: integrate the energy balance (a diagnostic: ~25 % of a contact step), 0: skip it.
+K_ENERGY = 26
+N_CST = 27
 # Layout of the PDE parameter array: r0, h_lo (m), mu_air (Pa·s), p_a (Pa), lambda (m).
 PP_R0, PP_HLO, PP_MU, PP_PA, PP_LAM = range(5)
 
@@ -90,11 +96,11 @@ STATUS_DONE, STATUS_FULL, STATUS_FAIL = 0, 1, 2
 # Newton stops when its update is below this fraction of the error-norm scales (for F: when
 # the update's effect on the position over the stage, ΔF·(d h)²/m_o, is): well under the
 # local error the step is accepted with (the usual practice is 1e-2..1e-1 of the tolerance).
-NEWTON_TOL = 1e-3
+NEWTON_TOL = 1e-2
 
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _stage_y(cst, t):
     """(u_y, u̇_y) of the stage at time t (constant acceleration within a segment)."""
     tau = t - cst[K_TREF]
@@ -102,7 +108,7 @@ def _stage_y(cst, t):
             cst[K_VY0] + cst[K_AY] * tau)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _zdot(z, c, mp, mpdot, f_end, f_slope, a_u, out):
     """Residual-lag rates at a node: (forcing − z)/C, or the forcing's rate when C = 0."""
     if c > 0.0:
@@ -115,7 +121,7 @@ def _zdot(z, c, mp, mpdot, f_end, f_slope, a_u, out):
         out[2] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _dot(a, b):
     s = 0.0
     for i in range(a.shape[0]):
@@ -124,25 +130,17 @@ def _dot(a, b):
 
 
 @njit(cache=True)
-def _piece(q, qd, z, t0, h, om_n, b, gam, phic, hr, hi, cst, fa, fb, qo, qdo, zo):
-    """Copy (q, q̇, z) into outputs and advance them over [t0, t0+h] with F: fa → fb linear."""
+def _piece(q, qd, z, t0, h, om_n, b, gam, phic, hr, hi, cst, fa, fb, qo, qdo, zo, ptab):
+    """Copy (q, q̇, z) into outputs and advance them over [t0, t0+h] with F: fa → fb linear.
+
+    ptab: (N, 4) scratch for the transitions of h.
+    """
     for i in range(q.shape[0]):
         qo[i] = q[i]
         qdo[i] = qd[i]
     for j in range(3):
         zo[j] = z[j]
-    advance_modes(qo, qdo, zo, t0, h, om_n, cst[K_C], b, gam, phic, hr, hi, cst[K_KV],
-                  cst[K_OM], cst[K_PH], fa, (fb - fa) / h, cst[K_AY])
-
-
-@njit(cache=True)
-def _piece_p(q, qd, z, t0, h, ptab, e_res, om_n, b, gam, phic, hr, hi, cst, fa, fb, qo, qdo, zo):
-    """``_piece`` with the transitions of h precomputed."""
-    for i in range(q.shape[0]):
-        qo[i] = q[i]
-        qdo[i] = qd[i]
-    for j in range(3):
-        zo[j] = z[j]
+    e_res = transitions(om_n, cst[K_C], h, ptab)
     advance_modes_p(qo, qdo, zo, t0, h, ptab, e_res, om_n, cst[K_C], b, gam, phic, hr, hi,
                     cst[K_KV], cst[K_OM], cst[K_PH], fa, (fb - fa) / h, cst[K_AY])
 
@@ -163,17 +161,22 @@ def _unit_p(h, ptab, e_res, om_n, b, gam, phic, hr, hi, cst, phi, res, qo, qdo, 
 
 @njit(cache=True)
 def _base_run(q, qd, z, t0, hh, ptab, e_res, om_n, b, gam, phic, resc, hr, hi, cst, f0,
-              qa, qda, za, zd):
+              qa, qda, za, zd, s0, co0, s1, co1):
     """The known part of a stage: the beam over hh with F ramping f0 → 0, into (qa, qda, za).
 
-    Returns (y_b, ẏ_b) of that part at t0 + hh; the node force adds κ·F (``_unit_p``).
+    s0, co0 / s1, co1: sin, cos of the drive phase at t0 / t0 + hh. Returns (y_b, ẏ_b) of that
+    part at t0 + hh; the node force adds κ·F (``_unit_p``).
     """
-    _piece_p(q, qd, z, t0, hh, ptab, e_res, om_n, b, gam, phic, hr, hi, cst, f0, 0.0, qa, qda, za)
-    t1 = t0 + hh
-    kv, om, ph = cst[K_KV], cst[K_OM], cst[K_PH]
-    uy, uyd = _stage_y(cst, t1)
-    _zdot(za, cst[K_C], kv * math.sin(om * t1 + ph), kv * om * math.cos(om * t1 + ph), 0.0,
-          -f0 / hh, cst[K_AY], zd)
+    for i in range(q.shape[0]):
+        qa[i] = q[i]
+        qda[i] = qd[i]
+    for j in range(3):
+        za[j] = z[j]
+    kv, om = cst[K_KV], cst[K_OM]
+    advance_modes_sc(qa, qda, za, hh, ptab, e_res, om_n, cst[K_C], b, gam, phic, hr, hi, kv, om,
+                     s0, co0, s1, co1, f0, -f0 / hh, cst[K_AY])
+    uy, uyd = _stage_y(cst, t0 + hh)
+    _zdot(za, cst[K_C], kv * s1, kv * om * co1, 0.0, -f0 / hh, cst[K_AY], zd)
     return uy + _dot(phic, qa) + _dot(resc, za), uyd + _dot(phic, qda) + _dot(resc, zd)
 
 
@@ -193,7 +196,7 @@ LADDER_K0 = -8 * 44  # 2^-44 s ≈ 6e-14 s
 LADDER_N = 8 * 32    # up to 2^-12 s ≈ 2.4e-4 s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _node_forces(y, v, f, yb_a, kap, ybd_a, kapd, s_eo, s_os, vi_eo, vi_os, p_eo, p_os, cst,
                  air):
     """Residual pieces at a node: (a, R3, ∂a/∂y, ∂a/∂v, ∂R3/∂y, ∂R3/∂v, ∂R3/∂F, F_os)."""
@@ -244,12 +247,17 @@ def _solve3(a, r):
 
 @njit(cache=True)
 def _newton(y0, v0, f0, cy, cv, dh, yb_a, kap, ybd_a, kapd, s_eo, s_os, vi_eo, vi_os, p_eo,
-            p_os, cst, air, sc_y, sc_v, jac, rhs):
+            p_os, cst, air, sc_y, sc_v, jac, rhs, part):
     """Solve y − cy − dh·v = 0, v − cv − dh·a(y, v, F) = 0, F − F_eo(y, v, F) = 0.
 
-    Returns (y, v, F, a, iterations, converged).
+    Returns (y, v, F, a, iterations, converged); part = [∂a/∂y, ∂a/∂v, ∂R3/∂y, ∂R3/∂v,
+    ∂R3/∂F] of the last iteration (for the error filter). No evaluation after the last
+    update: a at the solution is its linearisation, a + ∂a/∂y Δy + ∂a/∂v Δv − ΔF/m, whose error
+    is second order in an update already below NEWTON_TOL of the error scales.
     """
     y, v, f = y0, v0, f0
+    m = cst[K_MO]
+    a = 0.0
     for it in range(1, 16):
         a, r3, ay, av, r3y, r3v, r3f, _ = _node_forces(y, v, f, yb_a, kap, ybd_a, kapd, s_eo,
                                                         s_os, vi_eo, vi_os, p_eo, p_os, cst,
@@ -262,7 +270,7 @@ def _newton(y0, v0, f0, cy, cv, dh, yb_a, kap, ybd_a, kapd, s_eo, s_os, vi_eo, v
         jac[0, 2] = 0.0
         jac[1, 0] = -dh * ay
         jac[1, 1] = 1.0 - dh * av
-        jac[1, 2] = dh / cst[K_MO]
+        jac[1, 2] = dh / m
         jac[2, 0] = r3y
         jac[2, 1] = r3v
         jac[2, 2] = r3f
@@ -274,10 +282,9 @@ def _newton(y0, v0, f0, cy, cv, dh, yb_a, kap, ybd_a, kapd, s_eo, s_os, vi_eo, v
         if not (math.isfinite(y) and math.isfinite(v) and math.isfinite(f)):
             return y, v, f, a, it, False
         if (abs(rhs[0]) < NEWTON_TOL * sc_y and abs(rhs[1]) < NEWTON_TOL * sc_v
-                and abs(rhs[2]) * dh * dh < NEWTON_TOL * sc_y * cst[K_MO]):
-            a, _, _, _, _, _, _, _ = _node_forces(y, v, f, yb_a, kap, ybd_a, kapd, s_eo, s_os,
-                                                  vi_eo, vi_os, p_eo, p_os, cst, air)
-            return y, v, f, a, it, True
+                and abs(rhs[2]) * dh * dh < NEWTON_TOL * sc_y * m):
+            part[0], part[1], part[2], part[3], part[4] = ay, av, r3y, r3v, r3f
+            return y, v, f, a + ay * rhs[0] + av * rhs[1] - rhs[2] / m, it, True
     return y, v, f, a, 15, False
 
 
@@ -378,7 +385,7 @@ def _fire_kind(s, g, p):
 def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, resc, phil, resl,
                     hr, hi, smat, cst, p_eo, p_os, air, h_io, k_next, dt_sample,
                     samples, n_samp_cap, events, n_ev_cap, energy, counts, pde_p, pde_r,
-                    pde_par, log_d, qp):
+                    pde_par, log_d, qp, ladder):
     """Advance the coupled system from t towards t_end (s).
 
     In/out: q, qd, z (beam), sph = [y_o, v_o], ist = [s_eo, s_os, v_imp_eo, v_imp_os],
@@ -397,6 +404,7 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
     kv, om, ph = cst[K_KV], cst[K_OM], cst[K_PH]
     a_u = cst[K_AY]
     under = cst[K_UNDER] > 0.5
+    track_energy = cst[K_ENERGY] > 0.5
     sc_y = cst[K_ATOL] + cst[K_RTOL] * cst[K_L]
     sc_v = cst[K_ATOL] * om + cst[K_RTOL] * cst[K_V]
     # Work arrays.
@@ -415,20 +423,15 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
     zd = np.empty(3)
     jac = np.empty((3, 3))
     rhs = np.empty(3)
+    part = np.empty(5)
+    ptab_s = np.empty((n, 4))  # transitions of a sample's offset
+    ew = np.empty(6)       # energy work: zd, sz
+    pw = np.empty((3, 6))  # powers at the three nodes of a step
     ku1 = kud1 = ku2 = kud2 = 0.0
-    # Ladder cache (last slot: scratch for steps off the ladder).
-    lad = LADDER_N
-    c_p1 = np.empty((lad + 1, n, 4))
-    c_p2 = np.empty((lad + 1, n, 4))
-    c_e = np.empty((lad + 1, 2))
-    c_k = np.empty((lad + 1, 4))
-    c_q1 = np.empty((lad + 1, n))
-    c_qd1 = np.empty((lad + 1, n))
-    c_z1 = np.empty((lad + 1, 3))
-    c_q2 = np.empty((lad + 1, n))
-    c_qd2 = np.empty((lad + 1, n))
-    c_z2 = np.empty((lad + 1, 3))
-    c_ok = np.zeros(lad + 1, dtype=np.bool_)
+    # Ladder cache (last slot: scratch for steps off the ladder), kept by the caller across
+    # calls while the contact point and the model are unchanged (``new_ladder``).
+    c_p1, c_p2, c_e, c_k, c_q1, c_qd1, c_z1, c_q2, c_qd2, c_z2, c_ok = ladder
+    lad = c_ok.shape[0] - 1
     n_s = 0
     n_e = 0
     h = min(h_io[0], cst[K_HMAX])
@@ -439,6 +442,13 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
     s_eo, s_os = int(ist[0]), int(ist[1])
     vi_eo, vi_os = ist[2], ist[3]
     f_n = fprev[0]
+    # Rate of F at t from the last accepted piece (predictor); 0 after a discontinuity.
+    fd_n = 0.0
+    # First-same-as-last: a_n (and the start-of-step powers) carry over from the end of the
+    # last accepted step unless the state changed (new F) or this is the call's first step.
+    have_a = False
+    have_p0 = False
+    a_n = 0.0
     steps_here = 0
     while t < t_end:
         if (n_s + cst[K_HMAX] / dt_sample + 2 >= n_samp_cap or n_e >= n_ev_cap - 2
@@ -462,15 +472,19 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
                 h = 2.0 ** (kk / LADDER_PER_OCTAVE)
         h1 = GAMMA * h
         h2 = h - h1
-        # Start-of-step quantities.
+        # Start-of-step quantities; sin/cos of the drive phase once per node (t, t + γh, t + h).
         uy0, uyd0 = _stage_y(cst, t)
-        mp0 = kv * math.sin(om * t + ph)
-        _zdot(z, c, mp0, kv * om * math.cos(om * t + ph), f_n, 0.0, a_u, zd)
+        sn0, cs0 = math.sin(om * t + ph), math.cos(om * t + ph)
+        sng, csg = math.sin(om * (t + h1) + ph), math.cos(om * (t + h1) + ph)
+        sn1, cs1 = math.sin(om * (t + h) + ph), math.cos(om * (t + h) + ph)
+        _zdot(z, c, kv * sn0, kv * om * cs0, f_n, 0.0, a_u, zd)
         yb_n = uy0 + _dot(phic, q) + _dot(resc, z)
         ybd_n = uyd0 + _dot(phic, qd) + _dot(resc, zd)
         # ẏ_b at t uses ż_F with the current F (consistent_force made it so).
-        a_n, _, _, _, _, _, _, fo_n = _node_forces(y_n, v_n, f_n, yb_n, 0.0, ybd_n, 0.0, s_eo,
-                                                   s_os, vi_eo, vi_os, p_eo, p_os, cst, air)
+        if not have_a:
+            a_n, _, _, _, _, _, _, _ = _node_forces(y_n, v_n, f_n, yb_n, 0.0, ybd_n, 0.0, s_eo,
+                                                    s_os, vi_eo, vi_os, p_eo, p_os, cst, air)
+            have_a = True
         if slot == lad or not c_ok[slot]:
             c_e[slot, 0] = transitions(om_n, c, h1, c_p1[slot])
             c_e[slot, 1] = transitions(om_n, c, h2, c_p2[slot])
@@ -485,14 +499,15 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
         ku1, kud1, ku2, kud2 = c_k[slot, 0], c_k[slot, 1], c_k[slot, 2], c_k[slot, 3]
         qu1, qdu1, zu1 = c_q1[slot], c_qd1[slot], c_z1[slot]
         qu2, qdu2, zu2 = c_q2[slot], c_qd2[slot], c_z2[slot]
-        # ---- stage 1: trapezoid to t + γh
+        # ---- stage 1: trapezoid to t + γh. Predictor: Taylor from t with the last Ḟ.
         tg = t + h1
         yb_a, ybd_a = _base_run(q, qd, z, t, h1, c_p1[slot], c_e[slot, 0], om_n, b, gam, phic,
-                                resc, hr, hi, cst, f_n, qa, qda, za, zd)
+                                resc, hr, hi, cst, f_n, qa, qda, za, zd, sn0, cs0, sng, csg)
         dh = D_COEF * h
         y_g, v_g, f_g, a_g, its, ok = _newton(
-            y_n + v_n * h1, v_n, f_n, y_n + dh * v_n, v_n + dh * a_n, dh, yb_a, ku1, ybd_a,
-            kud1, s_eo, s_os, vi_eo, vi_os, p_eo, p_os, cst, air, sc_y, sc_v, jac, rhs)
+            y_n + h1 * (v_n + 0.5 * h1 * a_n), v_n + h1 * a_n, f_n + h1 * fd_n,
+            y_n + dh * v_n, v_n + dh * a_n, dh, yb_a, ku1, ybd_a,
+            kud1, s_eo, s_os, vi_eo, vi_os, p_eo, p_os, cst, air, sc_y, sc_v, jac, rhs, part)
         counts[C_NEWTON] += its
         if not ok:
             counts[C_FAIL_NEWTON] += 1
@@ -503,13 +518,16 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
         g_eog = y_g - r0 - (yb_a + ku1 * f_g)
         # Beam state at t + γh: base + F_γ · unit.
         _combine(qa, qda, za, f_g, qu1, qdu1, zu1, qg, qdg, zg)
-        # ---- stage 2: BDF2 to t + h
+        # ---- stage 2: BDF2 to t + h. Predictor: Taylor from t + γh, F along stage 1's slope.
         t1 = t + h
         yb_a1, ybd_a1 = _base_run(qg, qdg, zg, tg, h2, c_p2[slot], c_e[slot, 1], om_n, b, gam,
-                                  phic, resc, hr, hi, cst, f_g, qa, qda, za, zd)
+                                  phic, resc, hr, hi, cst, f_g, qa, qda, za, zd, sng, csg, sn1,
+                                  cs1)
         y_1, v_1, f_1, a_1, its, ok = _newton(
-            y_g + v_g * h2, v_g, f_g, C1 * y_g - C2 * y_n, C1 * v_g - C2 * v_n, dh, yb_a1, ku2,
-            ybd_a1, kud2, s_eo, s_os, vi_eo, vi_os, p_eo, p_os, cst, air, sc_y, sc_v, jac, rhs)
+            y_g + h2 * (v_g + 0.5 * h2 * a_g), v_g + h2 * a_g, f_g + (f_g - f_n) * (h2 / h1),
+            C1 * y_g - C2 * y_n, C1 * v_g - C2 * v_n, dh, yb_a1, ku2,
+            ybd_a1, kud2, s_eo, s_os, vi_eo, vi_os, p_eo, p_os, cst, air, sc_y, sc_v, jac, rhs,
+            part)
         counts[C_NEWTON] += its
         if not ok:
             counts[C_FAIL_NEWTON] += 1
@@ -518,12 +536,11 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
             h *= 0.25
             continue
         _combine(qa, qda, za, f_1, qu2, qdu2, zu2, q1, qd1, z1)
-        # ---- error estimate, filtered by (I − d h J)⁻¹ with the stage-2 sphere Jacobian
+        # ---- error estimate, filtered by (I − d h J)⁻¹ with the stage-2 sphere Jacobian (the
+        # partials of stage 2's last Newton iteration: the filter needs no more precision)
         ey = h * (E1 * v_n + E2 * v_g + E3 * v_1)
         ev = h * (E1 * a_n + E2 * a_g + E3 * a_1)
-        _, _, ay, av, r3y, r3v, r3f, _ = _node_forces(y_1, v_1, f_1, yb_a1, ku2, ybd_a1, kud2,
-                                                      s_eo, s_os, vi_eo, vi_os, p_eo, p_os,
-                                                      cst, air)
+        ay, av, r3y, r3v, r3f = part[0], part[1], part[2], part[3], part[4]
         # Eliminate F: dF = −(r3y dy + r3v dv)/r3f, a = … − F/m.
         jyy = ay + r3y / (r3f * m)
         jyv = av + r3v / (r3f * m)
@@ -575,10 +592,10 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
                     zs[j] = z[j]
             elif ts <= tg:
                 _piece(q, qd, z, t, ts - t, om_n, b, gam, phic, hr, hi, cst, f_n,
-                       f_n + (f_g - f_n) * (ts - t) / h1, qs, qds, zs)
+                       f_n + (f_g - f_n) * (ts - t) / h1, qs, qds, zs, ptab_s)
             else:
                 _piece(qg, qdg, zg, tg, ts - tg, om_n, b, gam, phic, hr, hi, cst, f_g,
-                       f_g + (f_1 - f_g) * (ts - tg) / h2, qs, qds, zs)
+                       f_g + (f_1 - f_g) * (ts - tg) / h2, qs, qds, zs, ptab_s)
             uys, _ = _stage_y(cst, ts)
             yo_s, vo_s = _hermite(y_n, v_n, y_1, v_1, h, ts - t)
             fs = f_n + (ts - t) / h * (f_1 - f_n)
@@ -599,11 +616,16 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
             n_s += 1
             k_next += 1
         # ---- energy: powers at the three nodes, 3rd-order quadrature
-        _accumulate_energy(energy, h, t, tg, t1, q, qd, z, qg, qdg, zg, q1, qd1, z1,
-                           f_n, f_g, f_1, (f_g - f_n) / h1, (f_1 - f_g) / h2,
-                           y_n, v_n, y_g, v_g, y_1, v_1, yb_n, ybd_n,
-                           om_n, b, gam, phic, resc, smat, cst, s_eo, s_os, vi_eo, vi_os,
-                           p_eo, p_os, air)
+        if track_energy:
+            _accumulate_energy(energy, h, t, tg, t1, q, qd, z, qg, qdg, zg, q1, qd1, z1,
+                               f_n, f_g, f_1, (f_g - f_n) / h1, (f_1 - f_g) / h2,
+                               y_n, v_n, y_g, v_g, y_1, v_1, yb_n, ybd_n,
+                               om_n, b, gam, phic, resc, smat, cst, s_eo, s_os, vi_eo, vi_os,
+                               p_eo, p_os, air, have_p0, pw, ew)
+        # The end powers are the next step's start powers unless they depend on the slope of
+        # F (C = 0: ż_F = Ḟ jumps between steps) or on the held PDE correction (renewed below).
+        have_p0 = track_energy and c > 0.0 and cst[K_PDE] < 0.5
+        fd_n = (f_1 - f_g) / h2
         # ---- commit the step
         y_n_prev_gap = y_n - r0 - yb_n
         h_prev = h
@@ -615,6 +637,7 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
         t = t1
         y_n, v_n = y_1, v_1
         f_n = f_1
+        a_n = a_1
         counts[C_STEPS] += 1
         steps_here += 1
         counts[C_BY_STATE + 3 * s_eo + s_os] += 1
@@ -672,6 +695,9 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
                 changed = True
         if changed:
             counts[C_EVENTS] += 1
+            have_a = False
+            have_p0 = False
+            fd_n = 0.0
             # The force jumps with the state: make F_b consistent with the new state.
             f_n = consistent_force(y_n, v_n, q, qd, z, t, s_eo, vi_eo, p_eo, phic, resc, cst,
                                    air, a_u, f_n)
@@ -732,40 +758,57 @@ def _node_power(t, q, qd, z, f, fslope, y, v, yb, ybd, om_n, b, gam, phic, smat,
 def _accumulate_energy(energy, h, t0, tg, t1, q0, qd0, z0, qg, qdg, zg, q1, qd1, z1,
                        f0, fg, f1, sl1, sl2, y0, v0, yg, vg, y1, v1, yb0, ybd0,
                        om_n, b, gam, phic, resc, smat, cst, s_eo, s_os, vi_eo, vi_os,
-                       p_eo, p_os, air):
-    """Add ∫ power dt over the step for every energy term (3rd-order quadrature)."""
-    zd = np.empty(3)
-    sz = np.empty(3)
-    p0 = np.empty(6)
-    pg = np.empty(6)
-    p1 = np.empty(6)
-    _node_power(t0, q0, qd0, z0, f0, sl1, y0, v0, yb0, ybd0, om_n, b, gam, phic, smat, cst,
-                s_eo, s_os, vi_eo, vi_os, p_eo, p_os, air, zd, sz, p0)
-    ybg, ybdg = _beam_at(tg, qg, qdg, zg, fg, sl2, phic, resc, cst)
+                       p_eo, p_os, air, reuse0, pw, ew):
+    """Add ∫ power dt over the step for every energy term (3rd-order quadrature).
+
+    pw: (3, 6) powers at t0, tg, t1 (W); with reuse0 row 0 already holds the powers at t0 (the
+    last step's row 2), else it is computed. Row 2 is left for the next step. ew: 6 scratch.
+    """
+    zd = ew[0:3]
+    sz = ew[3:6]
+    if reuse0:
+        for k in range(6):
+            pw[0, k] = pw[2, k]
+    else:
+        _node_power(t0, q0, qd0, z0, f0, sl1, y0, v0, yb0, ybd0, om_n, b, gam, phic, smat, cst,
+                    s_eo, s_os, vi_eo, vi_os, p_eo, p_os, air, zd, sz, pw[0])
+    ybg, ybdg = _beam_at(tg, qg, qdg, zg, fg, sl2, phic, resc, cst, zd)
     _node_power(tg, qg, qdg, zg, fg, sl2, yg, vg, ybg, ybdg, om_n, b, gam, phic, smat, cst,
-                s_eo, s_os, vi_eo, vi_os, p_eo, p_os, air, zd, sz, pg)
-    yb1, ybd1 = _beam_at(t1, q1, qd1, z1, f1, sl2, phic, resc, cst)
+                s_eo, s_os, vi_eo, vi_os, p_eo, p_os, air, zd, sz, pw[1])
+    yb1, ybd1 = _beam_at(t1, q1, qd1, z1, f1, sl2, phic, resc, cst, zd)
     _node_power(t1, q1, qd1, z1, f1, sl2, y1, v1, yb1, ybd1, om_n, b, gam, phic, smat, cst,
-                s_eo, s_os, vi_eo, vi_os, p_eo, p_os, air, zd, sz, p1)
+                s_eo, s_os, vi_eo, vi_os, p_eo, p_os, air, zd, sz, pw[2])
     w0, wg, w1 = h * _B1, h * _B2, h * _B3
-    energy[E_PIEZO] += w0 * p0[0] + wg * pg[0] + w1 * p1[0]
-    energy[E_STAGE] += w0 * p0[1] + wg * pg[1] + w1 * p1[1]
-    energy[E_STRUCT] += w0 * p0[2] + wg * pg[2] + w1 * p1[2]
-    energy[E_RES] += w0 * p0[3] + wg * pg[3] + w1 * p1[3]
-    energy[E_EO + s_eo] += w0 * p0[4] + wg * pg[4] + w1 * p1[4]
-    energy[E_OS + s_os] += w0 * p0[5] + wg * pg[5] + w1 * p1[5]
+    energy[E_PIEZO] += w0 * pw[0, 0] + wg * pw[1, 0] + w1 * pw[2, 0]
+    energy[E_STAGE] += w0 * pw[0, 1] + wg * pw[1, 1] + w1 * pw[2, 1]
+    energy[E_STRUCT] += w0 * pw[0, 2] + wg * pw[1, 2] + w1 * pw[2, 2]
+    energy[E_RES] += w0 * pw[0, 3] + wg * pw[1, 3] + w1 * pw[2, 3]
+    energy[E_EO + s_eo] += w0 * pw[0, 4] + wg * pw[1, 4] + w1 * pw[2, 4]
+    energy[E_OS + s_os] += w0 * pw[0, 5] + wg * pw[1, 5] + w1 * pw[2, 5]
 
 
 @njit(cache=True)
-def _beam_at(t, q, qd, z, f, fslope, phic, resc, cst):
-    """(y_b, ẏ_b) at time t from a beam state and the coupling force there."""
+def _beam_at(t, q, qd, z, f, fslope, phic, resc, cst, zd):
+    """(y_b, ẏ_b) at time t from a beam state and the coupling force there; zd: 3 scratch."""
     c = cst[K_C]
     kv, om, ph = cst[K_KV], cst[K_OM], cst[K_PH]
-    zd = np.empty(3)
     _zdot(z, c, kv * math.sin(om * t + ph), kv * om * math.cos(om * t + ph), f, fslope,
           cst[K_AY], zd)
     uy, uyd = _stage_y(cst, t)
     return uy + _dot(phic, q) + _dot(resc, z), uyd + _dot(phic, qd) + _dot(resc, zd)
+
+
+def new_ladder(n_modes: int) -> tuple:
+    """Cache of step transitions and unit responses on the step-length ladder, per model.
+
+    Valid while the modes and the contact point (φ_c, R_c) are unchanged: ``coupled_segment``
+    fills slots on first use; clear the last array (the slot flags) to invalidate.
+    """
+    n, lad = n_modes, LADDER_N
+    return (np.empty((lad + 1, n, 4)), np.empty((lad + 1, n, 4)), np.empty((lad + 1, 2)),
+            np.empty((lad + 1, 4)), np.empty((lad + 1, n)), np.empty((lad + 1, n)),
+            np.empty((lad + 1, 3)), np.empty((lad + 1, n)), np.empty((lad + 1, n)),
+            np.empty((lad + 1, 3)), np.zeros(lad + 1, dtype=np.bool_))
 
 
 @njit(cache=True)

@@ -54,7 +54,8 @@ def test_travel_limits_named_in_message():
 def test_any_move_from_any_state_arrives_within_limits(x0, v0, target, vmax, amax):
     pieces = plan_axis(0.0, x0, v0, target, vmax, amax)
     if not pieces:
-        assert x0 == target and v0 == 0.0
+        # Already there, or a distance so small (subnormal) that a_max·d underflows.
+        assert abs(x0 - target) < 1e-300 and v0 == 0.0
         return
     # Continuity of position and velocity between pieces, limits, final rest at target.
     for p, q in zip(pieces, pieces[1:], strict=False):

@@ -157,7 +157,9 @@ def test_property_forces(vals, g, gdot, v_imp, state):
     if state == S.CONTACT and g < 0.0:
         f_cap = capillary_force(g, p[S.P_R0], p[S.P_RK], p[S.P_GAMMA], p[S.P_THETA])
         assert f_cap >= 0.0
-        assert f0 - f_cap <= 0.0  # Hertz repels
+        # Hertz repels (the force path computes the bridge from precomputed constants: equal
+        # to the meniscus module to round-off, hence the 1e-12 relative slack)
+        assert f0 - f_cap <= 1e-12 * f_cap
         if g < -1e-15:
             assert f0 - f_cap < 0.0
 

@@ -83,7 +83,7 @@ def test_events_are_located_on_their_thresholds():
 
 
 def test_energy_balance_over_a_contact_window():
-    sim = _after_approach(20)
+    sim = _after_approach(20, ["solver.rtol=1e-4", "solver.energy_balance=true"])
     sim.advance(T_APPROACH + 0.010)
     rep = sim.energy_report()
     assert rep["piezo_work"] > 0

@@ -82,7 +82,7 @@ def _long_run():
     from micro_osc_sim.scene.load import load_scene
     from micro_osc_sim.simulator import Simulator
 
-    sim = Simulator(load_scene("paper_20v", ["duration=1.0121"]))
+    sim = Simulator(load_scene("paper_20v", ["duration=1.0121", "solver.energy_balance=true"]))
     sim.advance(0.0121)
     series = []
     for k in range(1, 101):  # 1 s of contact, the energy residual every 10 ms

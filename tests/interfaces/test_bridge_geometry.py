@@ -1,0 +1,62 @@
+"""The force path's bridge geometry (constants precomputed) equals the meniscus module's.
+
+``states._bridge_geometry`` replaces ~18 trigonometric calls per force evaluation by two square
+roots; it must give the same r2 and dr2/dh as ``meniscus.meniscus_geometry_dh`` (eqs. 10-11)
+to round-off over the whole bridge range, for wetting and non-wetting contact angles.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from micro_osc_sim.interfaces.lubrication import bridge_squeeze
+from micro_osc_sim.interfaces.meniscus import capillary_force_dh, meniscus_geometry_dh
+from micro_osc_sim.interfaces.states import (
+    CONTACT,
+    DIVING,
+    P_GAMMA,
+    P_HMIN,
+    P_HRUPT,
+    P_MU,
+    P_R0,
+    P_RK,
+    P_THETA,
+    _bridge_geometry,
+    interface_force,
+    interface_params,
+)
+
+
+@pytest.mark.parametrize("theta", [0.0, 0.3, 1.2])
+@pytest.mark.parametrize("r0", [1e-6, 9.7e-5, 1e-3])
+def test_bridge_geometry_matches_meniscus(theta, r0):
+    p = interface_params("eo", {"theta_c": theta, "r0": r0})
+    r1 = p[P_RK]
+    h_r = p[P_HRUPT]
+    # From deep indentation (alpha clamped at pi/2) through the bridge to past rupture.
+    gaps = np.concatenate([-np.geomspace(r0, 1e-13, 400), np.linspace(0.0, h_r * 1.01, 400)])
+    for g in gaps:
+        alpha, r2_ref, d_ref, ok_ref = meniscus_geometry_dh(g, r0, r1, theta)
+        r2, d, ok = _bridge_geometry(g, p)
+        assert ok == ok_ref, g
+        if ok:
+            assert r2 == pytest.approx(r2_ref, rel=1e-9, abs=1e-12 * r1)
+            assert d == pytest.approx(d_ref, rel=1e-7, abs=1e-9)
+
+
+@pytest.mark.parametrize("theta", [0.0, 0.5])
+def test_interface_force_uses_the_same_bridge(theta):
+    p = interface_params("eo", {"theta_c": theta})
+    r0, r1, gam = p[P_R0], p[P_RK], p[P_GAMMA]
+    for g in np.linspace(-5e-9, p[P_HRUPT] * 0.999, 200):
+        gd = 1e-3
+        f_cap, df_cap = capillary_force_dh(g, r0, r1, gam, theta)
+        f, dfg, dfgd = interface_force(DIVING, g, gd, 0.0, p)
+        c, dc = bridge_squeeze(g, r0, r1, p[P_THETA], p[P_MU], p[P_HMIN])
+        assert f == pytest.approx(f_cap + c * gd, rel=1e-9, abs=1e-18)
+        assert dfg == pytest.approx(df_cap + dc * gd, rel=1e-7, abs=1e-12)
+        assert dfgd == pytest.approx(c, rel=1e-9, abs=1e-18)
+        if g < 0.0:
+            fc, kc, _ = interface_force(CONTACT, g, 0.0, 0.0, p)
+            assert math.isfinite(fc) and math.isfinite(kc)
