@@ -114,7 +114,7 @@ def advance_modes_p(q, qd, z, t0, h, ptab, e_res, omega, c, b, gam, phic, hr, hi
                      math.sin(th0), math.cos(th0), math.sin(th1), math.cos(th1), f0, f1, a_u)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def advance_modes_sc(q, qd, z, h, ptab, e_res, omega, c, b, gam, phic, hr, hi, kv, om_d,
                      s0, co0, s1, co1, f0, f1, a_u):
     """``advance_modes_p`` with sin/cos of the drive phase at both ends given (s0, co0 at t0;

@@ -268,7 +268,7 @@ def interface_potential(state, g, p):
     return u
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def closing_event(state, g, p):
     """Event value (m) of the gap-closing transition out of `state`; fires when <= 0.
 
@@ -284,7 +284,7 @@ def closing_event(state, g, p):
     return 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def opening_event(state, g, p):
     """Event value (m) of the gap-opening transition out of `state`; fires when <= 0.
 

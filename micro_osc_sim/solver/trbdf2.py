@@ -145,6 +145,14 @@ def _piece(q, qd, z, t0, h, om_n, b, gam, phic, hr, hi, cst, fa, fb, qo, qdo, zo
                     cst[K_KV], cst[K_OM], cst[K_PH], fa, (fb - fa) / h, cst[K_AY])
 
 
+@njit(cache=True, inline="always")
+def _advance_cached(qs, qds, zs, t0, h, ptab, e_res, om_n, b, gam, phic, hr, hi, cst, f0, f1):
+    """Advance (qs, q̇s, zs) in place over [t0, t0 + h] (s) with F = f0 + f1 τ (N, N/s) and the
+    transitions of h given."""
+    advance_modes_p(qs, qds, zs, t0, h, ptab, e_res, om_n, cst[K_C], b, gam, phic, hr, hi,
+                    cst[K_KV], cst[K_OM], cst[K_PH], f0, f1, cst[K_AY])
+
+
 @njit(cache=True)
 def _unit_p(h, ptab, e_res, om_n, b, gam, phic, hr, hi, cst, phi, res, qo, qdo, zo, zdw):
     """``_unit`` with the transitions of h precomputed."""
@@ -159,7 +167,7 @@ def _unit_p(h, ptab, e_res, om_n, b, gam, phic, hr, hi, cst, phi, res, qo, qdo, 
     return _dot(phi, qo) + _dot(res, zo), _dot(phi, qdo) + _dot(res, zdw)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _base_run(q, qd, z, t0, hh, ptab, e_res, om_n, b, gam, phic, resc, hr, hi, cst, f0,
               qa, qda, za, zd, s0, co0, s1, co1):
     """The known part of a stage: the beam over hh with F ramping f0 → 0, into (qa, qda, za).
@@ -180,7 +188,7 @@ def _base_run(q, qd, z, t0, hh, ptab, e_res, om_n, b, gam, phic, resc, hr, hi, c
     return uy + _dot(phic, qa) + _dot(resc, za), uyd + _dot(phic, qda) + _dot(resc, zd)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _combine(qa, qda, za, f, qu, qdu, zu, qo, qdo, zo):
     """Beam state at a node: base run + F · unit response (the beam is linear)."""
     for i in range(qa.shape[0]):
@@ -218,7 +226,7 @@ def _node_forces(y, v, f, yb_a, kap, ybd_a, kapd, s_eo, s_os, vi_eo, vi_os, p_eo
     return a, f, -ko / m, -co / m, 0.0, 0.0, 1.0, fo
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _solve3(a, r):
     """Solve the 3×3 system a x = r in place (partial pivoting); returns False if singular."""
     for k in range(3):
@@ -245,7 +253,7 @@ def _solve3(a, r):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _newton(y0, v0, f0, cy, cv, dh, yb_a, kap, ybd_a, kapd, s_eo, s_os, vi_eo, vi_os, p_eo,
             p_os, cst, air, sc_y, sc_v, jac, rhs, part):
     """Solve y − cy − dh·v = 0, v − cv − dh·a(y, v, F) = 0, F − F_eo(y, v, F) = 0.
@@ -320,7 +328,7 @@ def consistent_force(y, v, q, qd, z, t, s_eo, vi_eo, p_eo, phic, resc, cst, air,
     return f
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _event_threshold(s, ev_kind, p):
     """Gap threshold of event kind 0 = closing / 1 = opening out of state s (m)."""
     if ev_kind == 0:
@@ -371,12 +379,12 @@ def _crossing(g0, gd0, g1, gd1, h, thr):
     return h
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _fired(s, g, p):
     return closing_event(s, g, p) <= 0.0 or opening_event(s, g, p) <= 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _fire_kind(s, g, p):
     return 0 if closing_event(s, g, p) <= 0.0 else 1
 
@@ -425,6 +433,8 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
     rhs = np.empty(3)
     part = np.empty(5)
     ptab_s = np.empty((n, 4))  # transitions of a sample's offset
+    ptab_dt = np.empty((n, 4))  # transitions of one sample period
+    e_dt = transitions(om_n, c, dt_sample, ptab_dt)
     ew = np.empty(6)       # energy work: zd, sz
     pw = np.empty((3, 6))  # powers at the three nodes of a step
     ku1 = kud1 = ku2 = kud2 = 0.0
@@ -582,23 +592,45 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
             event_retry = True
             continue
         event_retry = False
-        # ---- accept: samples in (t, t + h]
+        # ---- accept: samples in (t, t + h]. The first sample of each stage piece is
+        # propagated from the piece's start node; the next ones in the same piece from the
+        # previous sample by one sample period, whose transitions are cached (dense output at
+        # a high rate then costs one cached beam piece per sample).
+        piece_prev = -1
+        ts_prev = t
         while k_next * dt_sample <= t1 and n_s < n_samp_cap:
             ts = k_next * dt_sample
             if ts <= t:
+                piece = -1
+                fs = f_n
                 for i in range(n):
                     qs[i] = q[i]
                 for j in range(3):
                     zs[j] = z[j]
             elif ts <= tg:
-                _piece(q, qd, z, t, ts - t, om_n, b, gam, phic, hr, hi, cst, f_n,
-                       f_n + (f_g - f_n) * (ts - t) / h1, qs, qds, zs, ptab_s)
+                piece = 0
+                sl = (f_g - f_n) / h1
+                fs = f_n + sl * (ts - t)
+                if piece_prev == 0:
+                    _advance_cached(qs, qds, zs, ts_prev, dt_sample, ptab_dt, e_dt, om_n, b,
+                                    gam, phic, hr, hi, cst, f_n + sl * (ts_prev - t), sl)
+                else:
+                    _piece(q, qd, z, t, ts - t, om_n, b, gam, phic, hr, hi, cst, f_n, fs, qs,
+                           qds, zs, ptab_s)
             else:
-                _piece(qg, qdg, zg, tg, ts - tg, om_n, b, gam, phic, hr, hi, cst, f_g,
-                       f_g + (f_1 - f_g) * (ts - tg) / h2, qs, qds, zs, ptab_s)
+                piece = 1
+                sl = (f_1 - f_g) / h2
+                fs = f_g + sl * (ts - tg)
+                if piece_prev == 1:
+                    _advance_cached(qs, qds, zs, ts_prev, dt_sample, ptab_dt, e_dt, om_n, b,
+                                    gam, phic, hr, hi, cst, f_g + sl * (ts_prev - tg), sl)
+                else:
+                    _piece(qg, qdg, zg, tg, ts - tg, om_n, b, gam, phic, hr, hi, cst, f_g, fs,
+                           qs, qds, zs, ptab_s)
+            piece_prev = piece
+            ts_prev = ts
             uys, _ = _stage_y(cst, ts)
             yo_s, vo_s = _hermite(y_n, v_n, y_1, v_1, h, ts - t)
-            fs = f_n + (ts - t) / h * (f_1 - f_n)
             row = samples[n_s]
             row[S_T] = ts
             row[S_YL] = uys + _dot(phil, qs) + _dot(resl, zs)

@@ -175,6 +175,25 @@ def test_trajectory_does_not_depend_on_the_sample_rate():
     np.testing.assert_array_equal(runs[0][3], runs[1][3])
 
 
+def test_dense_samples_chained_from_sample_to_sample_are_exact():
+    # At 1 MHz most samples are propagated from the previous sample by one cached period, at
+    # 100 kHz each from its step node: the same trajectory (previous test), so the samples at
+    # the common times must agree to round-off, beam and sphere.
+    out = {}
+    for fs in (1e5, 1e6):
+        sim = Simulator(load_scene("paper_20v", [f"laser.sample_rate={fs}"]))
+        sim.advance(T_APPROACH)
+        out[fs] = sim.advance(T_APPROACH + 0.002)
+    a, b = out[1e5], out[1e6]
+    keep = a.t > b.t[0]
+    idx = np.searchsorted(b.t, a.t[keep] - 0.5e-6)  # the nearest 1 MHz sample
+    np.testing.assert_allclose(b.t[idx], a.t[keep], rtol=0, atol=1e-12)
+    amp = np.ptp(a.y_laser)
+    np.testing.assert_allclose(b.y_laser[idx], a.y_laser[keep], rtol=0, atol=1e-11 * amp)
+    np.testing.assert_allclose(b.y_b[idx], a.y_b[keep], rtol=0, atol=1e-11 * amp)
+    np.testing.assert_allclose(b.y_o[idx], a.y_o[keep], rtol=1e-14)
+
+
 def test_hovering_end_effector_is_skipped_at_a_small_cost():
     # 0.3 µm clearance at 5 V: the end-effector never comes within 0.1 µm of the sphere, the
     # air film's force bound stays below 1e-3 of what holds the sphere on the substrate, so
