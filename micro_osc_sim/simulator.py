@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from micro_osc_sim.beam.propagate import advance_modes, sample_free
+from micro_osc_sim.beam.propagate import advance_modes, free_tables, sample_free
 from micro_osc_sim.beam.stage import Stage
 from micro_osc_sim.errors import SimulationError
 from micro_osc_sim.interfaces.air_film_pde import film_grid, paper_grid
@@ -74,6 +74,12 @@ REST_SPEED, REST_OFFSET = 1e-6, 1e-11
 HOVER_MIN_AIR_GAP = 1e-8
 
 
+def _constant_rows(values: np.ndarray, n: int) -> np.ndarray:
+    """(n, len(values)) read-only view repeating ``values`` in every row, with no memory per row."""
+    values.flags.writeable = False
+    return np.ndarray((n, len(values)), values.dtype, values, strides=(0, values.itemsize))
+
+
 class CommandError(ValueError):
     """A command was rejected; the message names the field, the value and the limit."""
 
@@ -95,6 +101,8 @@ class Samples:
     ground truth, never the meter's output); y_b (m, end-effector surface at x_c); stage
     (n, 3) (m); sphere: y_o (m), v_o (m/s), gaps g_eo, g_os (m), interface forces on the
     upper bodies F_eo (on the beam), F_os (on the sphere) (N), states s_eo, s_os (uint8).
+    Columns that are constant over a free-flight segment (the resting sphere's, the meter-free
+    ones, a stage at rest) may be read-only zero-stride views: copy a column before writing.
     """
 
     t: np.ndarray
@@ -177,6 +185,10 @@ class Simulator:
         st = scene.stage
         self.stage = Stage(tuple(st.position), st.max_acceleration, tuple(st.travel_min),
                            tuple(st.travel_max))
+        # Caches that outlive reset(): pure functions of their keys.
+        self._free_key = None  # (dt, Ω) of the cached free_tables
+        self._const_cache: dict = {}  # constant columns of free-flight samples
+        self._geometry_cache: dict = {}  # mode shapes by (x_c, x_L), see _refresh_geometry
         self.reset()
 
     # ----------------------------------------------------------------- state & commands
@@ -374,19 +386,31 @@ class Simulator:
 
     # ----------------------------------------------------------------- geometry
     def _refresh_geometry(self) -> None:
-        """Mode shapes at the contact point and laser spot for the stage's current x."""
+        """Mode shapes at the contact point and laser spot for the stage's current x.
+
+        Cached by (x_c, x_L), never modified: reset() and a stage at rest ask for the same
+        ones again, and computing them (FEM shape rows, Cholesky solves, ~0.5 ms) also evicts
+        the simulation's working set from the CPU caches.
+        """
         beam = self.model.beam
         u, _, _ = self.stage.state(self.t)
         l = beam.length
         self.x_c = min(max(self.model.sphere_x - u[0], 0.0), l)
         self.x_l = min(max(self.model.laser_x - u[0], 0.0), l)
-        self._phi_c = beam.phi(self.x_c)
-        self._res_c = beam.residual_coefficients(self.x_c, self.x_c)
-        self._phi_l = beam.phi(self.x_l)
-        self._res_l = beam.residual_coefficients(self.x_l, self.x_c)
-        self._smat = beam.residual_matrix(self.x_c)
-        self._phi_pts = np.vstack([self._phi_l, self._phi_c])
-        self._res_pts = np.vstack([self._res_l, self._res_c])
+        key = (self.x_c, self.x_l)
+        geo = self._geometry_cache.get(key)
+        if geo is None:
+            phi_c = beam.phi(self.x_c)
+            res_c = beam.residual_coefficients(self.x_c, self.x_c)
+            phi_l = beam.phi(self.x_l)
+            res_l = beam.residual_coefficients(self.x_l, self.x_c)
+            geo = (phi_c, res_c, phi_l, res_l, beam.residual_matrix(self.x_c),
+                   np.vstack([phi_l, phi_c]), np.vstack([res_l, res_c]))
+            if len(self._geometry_cache) >= 16:  # a moving stage: a new x every refresh
+                self._geometry_cache.clear()
+            self._geometry_cache[key] = geo
+        (self._phi_c, self._res_c, self._phi_l, self._res_l, self._smat, self._phi_pts,
+         self._res_pts) = geo
 
     def _geometry_at(self, stage_pos) -> bool:
         """Mode shapes at x_c for a prospective stage position (True if the sphere is present)."""
@@ -489,69 +513,79 @@ class Simulator:
 
     def _advance_free(self, t_next: float, commit: bool = True,
                       samples: Samples | None = None) -> Samples:
-        """Free flight from self.t to t_next: one exact step; samples from a copy on their grid.
+        """Free flight from self.t to t_next: one exact step; samples from the state at self.t.
 
-        The state itself is advanced in a single exact step, and the samples are computed on a
-        copy, so the trajectory does not depend (even in the last bit) on the sample rate.
-        commit = False: only the samples (true positions, no meter reading), state untouched.
-        samples: the uncommitted samples of the same segment, to commit without recomputing.
+        The state itself is advanced in a single exact step, and the samples are computed from
+        it without touching it, so the trajectory does not depend (even in the last bit) on the
+        sample rate. commit = False: only the samples (true positions, the meter's columns
+        zero), state untouched. samples: the uncommitted samples of the same segment, to commit
+        without recomputing.
         """
         beam = self.model.beam
         dt = self.laser.sample_period
         k0 = self._k_next
-        k1 = last_sample_index(t_next, dt)
-        _, _, acc = self.stage.state(self.t)
+        n = max(last_sample_index(t_next, dt) - k0 + 1, 0)
+        pos, vel, acc = self.stage.state(self.t)
         a_u = float(acc[1])
-        args = (beam.omega, beam.damping_c, beam.piezo_coupling, beam.base_coupling)
-        n = k1 - k0 + 1
-        out = np.empty((max(n, 0), 2))
-        if samples is not None and n > 0:
-            out[:, 0] = samples.y_laser - samples.stage[:, 1]
-            out[:, 1] = samples.y_b - samples.stage[:, 1]
-        elif n > 0:
-            q, qd, z = self.q.copy(), self.qd.copy(), self.z.copy()
-            t_first = k0 * dt
-            if t_first > self.t:
-                advance_modes(q, qd, z, self.t, t_first - self.t, *args, self._phi_c, self._hr,
-                              self._hi, self._kv, self._om_d, self._ph, 0.0, 0.0, a_u)
-            # The first sample is at t_first itself; then n − 1 uniform steps.
-            out[0, 0] = float(self._phi_l @ q + self._res_l @ z)
-            out[0, 1] = float(self._phi_c @ q + self._res_c @ z)
-            if n > 1:
-                sample_free(q, qd, z, t_first, dt, n - 1, beam.omega, beam.damping_c,
-                            beam.piezo_coupling, beam.base_coupling, self._kv, self._om_d,
-                            self._ph, self._hr, self._hi, a_u, self._phi_pts, self._res_pts,
-                            out[1:])
+        if samples is None:
+            samples = self._free_samples(k0, n, dt, pos, vel, acc)
         if not commit:
-            ts = np.arange(k0, k1 + 1) * dt
-            stage = self._stage_track(ts)
-            y_l = stage[:, 1] + out[:, 0]
-            return self._free_samples(ts, np.zeros(len(ts)), np.zeros(len(ts), np.uint8), y_l,
-                                      stage[:, 1] + out[:, 1], stage)
+            return samples
         if t_next > self.t:
-            advance_modes(self.q, self.qd, self.z, self.t, t_next - self.t, *args, self._phi_c,
+            advance_modes(self.q, self.qd, self.z, self.t, t_next - self.t, beam.omega,
+                          beam.damping_c, beam.piezo_coupling, beam.base_coupling, self._phi_c,
                           self._hr, self._hi, self._kv, self._om_d, self._ph, 0.0, 0.0, a_u)
         self.t = t_next
-        if n <= 0:
+        if n == 0:
             return Samples.empty()
-        self._k_next = k1 + 1
-        ts = np.arange(k0, k1 + 1) * dt
-        stage = self._stage_track(ts)
-        y_l = stage[:, 1] + out[:, 0]
-        y_b = stage[:, 1] + out[:, 1]
-        d, status = self.laser.measure(y_l)
-        return self._free_samples(ts, d, status, y_l, y_b, stage)
+        self._k_next = k0 + n
+        samples.laser, samples.status = self.laser.measure(samples.y_laser)
+        return samples
 
-    def _free_samples(self, ts, d, status, y_l, y_b, stage) -> Samples:
-        """Samples of a free-flight segment: the sphere is at rest (or absent)."""
-        n = len(ts)
-        y_o = np.full(n, self.y_o)
+    def _free_samples(self, k0: int, n: int, dt: float, pos, vel, acc) -> Samples:
+        """Samples k0 … k0 + n − 1 (at k·dt s) of a free-flight segment from self.t.
+
+        The sphere is at rest (or absent): its columns are constant, and so is the stage's
+        track when it does not move; those are read-only zero-stride views (no memory per
+        sample). The meter's columns are left zero.
+        """
+        beam = self.model.beam
+        if self._free_key != (dt, self._om_d):
+            self._free_tab = free_tables(beam.omega, beam.damping_c, self._om_d, dt)
+            self._free_key = (dt, self._om_d)
+        rows = np.empty((3, n))  # t, y_L, y_b
+        track = np.array([pos[1], vel[1], acc[1], self.t])
+        sample_free(self.q, self.qd, self.z, self.t, k0, dt, beam.omega, beam.damping_c,
+                    beam.piezo_coupling, beam.base_coupling, self._kv, self._om_d, self._ph,
+                    self._hr, self._hi, float(acc[1]), self._phi_pts, self._res_pts,
+                    *self._free_tab, track, rows[0], rows[1], rows[2])
+        ts, y_l, y_b = rows[0], rows[1], rows[2]
         r0 = self.model.r0
-        f_os = self._rest_force_os if self.scene.sphere.present else 0.0
-        return Samples(ts, d, status, y_l, y_b, stage, y_o, np.zeros(n), y_o - r0 - y_b,
-                       np.full(n, self.model.y_s - r0 - self.y_o), np.zeros(n),
-                       np.full(n, f_os), np.full(n, self.s_eo, np.uint8),
-                       np.full(n, self.s_os, np.uint8))
+        present = self.scene.sphere.present
+        moving = self.stage.moving(self.t)
+        y_o, zero, g_os, f_os, nan, stage, s_eo, s_os, ok = self._constant_columns(
+            n, (self.y_o, 0.0, self.model.y_s - r0 - self.y_o,
+                self._rest_force_os if present else 0.0, math.nan,
+                *((0.0, 0.0, 0.0) if moving else pos)), (self.s_eo, self.s_os, 0))
+        if moving:
+            stage = self._stage_track(ts)
+        g_eo = (self.y_o - r0) - y_b if present else nan
+        return Samples(ts, zero, ok, y_l, y_b, stage, y_o, zero, g_eo, g_os, zero, f_os, s_eo,
+                       s_os)
+
+    def _constant_columns(self, n: int, values: tuple, states: tuple) -> tuple:
+        """Read-only columns n long of the 5 float values, the last 3 as an (n, 3) block, and
+        the uint8 states: zero-stride views, cached (a run repeats them every segment)."""
+        v = np.array(values)
+        key = (v.tobytes(), states, n)
+        cols = self._const_cache.get(key)
+        if cols is None:
+            if len(self._const_cache) >= 64:
+                self._const_cache.clear()
+            block = _constant_rows(v, n)
+            cols = (*block[:, :5].T, block[:, 5:], *_constant_rows(np.array(states, np.uint8), n).T)
+            self._const_cache[key] = cols
+        return cols
 
     # ----------------------------------------------------------------- coupled
     def _interacting(self) -> bool:

@@ -178,84 +178,260 @@ def deflection_rate(qd, zdot, phi_x, res_x):
     return v + res_x[0] * zdot[0] + res_x[1] * zdot[1] + res_x[2] * zdot[2]
 
 
-@njit(cache=True)
-def sample_free(q, qd, z, t0, dt, n, omega, c, b, gam, kv, om_d, ph, hr, hi, a_u, phi_p, res_p, out):
-    """Advance n uniform steps of dt (s) with F_b = 0; out[k, j] = w(x_j) after step k + 1.
 
-    phi_p: (P, N) φ_n at P output points; res_p: (P, 3) residual coefficients there; out: (n, P).
-    The free-flight fast path: the mode transitions are the same every step, so they are
-    computed once, and the drive's steady part at each point is one complex amplitude; the
-    per-sample cost is one 2×2 update per mode.
+# How the free-flight sampler (sample_free) lays out its work.
+LANES = 32  # consecutive samples advanced side by side: independent chains, SIMD-packed
+BLOCK = 1024  # samples between exact re-anchorings (a multiple of LANES)
+# A part of the deflection bounded, for all later times, below this fraction of the scale of
+# the signal at a point is left out there: the 14 parts' omissions stay below 2e-17 of it,
+# under the round-off of the sum.
+DROP_REL = 1e-18
+_KIDX = np.arange(BLOCK, dtype=np.float64)  # 0, 1, … as floats (a compile-time constant)
+
+
+@njit(cache=True)
+def _decay(omega, c):
+    """(σ, ω_d, λ_fast) of a mode's free response: e^{στ}(cos, sin ω_d τ) if ω_d > 0, else
+    e^{στ} and e^{λ_fast τ} (overdamped); σ = 0 (no decay bound) near critical damping."""
+    w2 = omega * omega
+    sig = -0.5 * c * w2
+    d2 = sig * sig - w2
+    if d2 < 0.0:
+        return sig, math.sqrt(-d2), 0.0
+    dl = math.sqrt(d2)
+    if dl < 1e-3 * -sig:
+        return 0.0, 0.0, 0.0  # near critical: the envelope is not a pure exponential
+    return -w2 / (dl - sig), 0.0, sig - dl
+
+
+@njit(cache=True)
+def _envelope(u, v, sig, wd, lf):
+    """R with |q_h(τ)| ≤ R e^{στ} for the free response from (q_h, q̇_h) = (u, v) (see _decay).
+
+    Sums of magnitudes, not squares: a decayed state's squares would underflow (slowly)."""
+    if wd > 0.0:
+        return abs(u) + abs(v - sig * u) / wd  # ≥ √(u² + ((v − σu)/ω_d)²), without squares
+    # q = A e^{σ τ} + B e^{λ_f τ}, λ_f < σ: |q| ≤ (|A| + |B|) e^{σ τ}.
+    return (abs(v - lf * u) + abs(sig * u - v)) / (sig - lf)
+
+
+@njit(cache=True)
+def free_tables(omega, c, om_d, dt):
+    """What ``sample_free`` needs for samples dt (s) apart, drive Ω = om_d (rad/s): (tab, env).
+
+    Parts: the modes 0 … N−1, the drive's (sin θ, cos θ) (index N), the residual lags (N + 1).
+    tab[r, l] (l < LANES): part r's propagator over l·dt, as (p11, p12, p21, p22) (l = 0: the
+    identity); tab[r, LANES]: over LANES·dt. env[r]: its decay (σ 1/s, ω_d rad/s, λ_fast 1/s)
+    (see _decay; σ = 0: no decay bound).
     """
     m = omega.shape[0]
-    npt = phi_p.shape[0]
-    p = np.empty((m, 4))
+    nr = m + 2
+    tab = np.zeros((nr, LANES + 1, 4))
+    env = np.zeros((nr, 3))
     for i in range(m):
         p11, p12, p21, p22 = mode_transition(omega[i], c, dt)
-        p[i, 0] = p11
-        p[i, 1] = p12
-        p[i, 2] = p21
-        p[i, 3] = p22
-    # Work with the homogeneous parts x_h = x − x_p: they only need the transition.
-    bf = np.empty(m)
-    for i in range(m):
-        bf[i] = -gam[i] * a_u / (omega[i] * omega[i])  # constant particular of the base forcing
-    th = om_d * t0 + ph
-    for i in range(m):
-        bkv = b[i] * kv
-        q[i] -= bkv * (hr[i] * math.sin(th) + hi[i] * math.cos(th)) + bf[i]
-        qd[i] -= bkv * om_d * (hr[i] * math.cos(th) - hi[i] * math.sin(th))
+        r11, r12, r21, r22 = 1.0, 0.0, 0.0, 1.0
+        for l in range(LANES):
+            # P(l dt) = P(dt)^l: at most LANES − 1 roundings; the step P(LANES dt) is exact.
+            tab[i, l, 0], tab[i, l, 1], tab[i, l, 2], tab[i, l, 3] = r11, r12, r21, r22
+            r11, r12, r21, r22 = (p11 * r11 + p12 * r21, p11 * r12 + p12 * r22,
+                                  p21 * r11 + p22 * r21, p21 * r12 + p22 * r22)
+        p11, p12, p21, p22 = mode_transition(omega[i], c, LANES * dt)
+        tab[i, LANES, 0], tab[i, LANES, 1], tab[i, LANES, 2], tab[i, LANES, 3] = p11, p12, p21, p22
+        env[i, 0], env[i, 1], env[i, 2] = _decay(omega[i], c)
+    for l in range(LANES + 1):
+        ca, sa = math.cos(om_d * l * dt), math.sin(om_d * l * dt)
+        tab[m, l, 0], tab[m, l, 1], tab[m, l, 2], tab[m, l, 3] = ca, sa, -sa, ca
+        if c > 0.0:
+            tab[m + 1, l, 0] = math.exp(-l * dt / c)
+        else:
+            tab[m + 1, l, 0] = 1.0 if l == 0 else 0.0  # C = 0: the lags follow their forcing
+    env[m + 1, 0] = -1.0 / c if c > 0.0 else 0.0
+    return tab, env
+
+
+@njit(cache=True)
+def sample_free(q, qd, z, t_s, k0, dt, omega, c, b, gam, kv, om_d, ph, hr, hi, a_u, phi_p, res_p,
+                tab, env, track, ts, w_a, w_b):
+    """Deflection at two points at the sample times t_k = (k0 + k)·dt (s), k < n, in free flight.
+
+    q, qd, z: modal state at t_s ≤ t_0 (s), read only (units as in ``advance_modes``); F_b = 0
+    and the stage acceleration a_u (m/s²) is constant from t_s on. phi_p: (2, N) φ_n at the
+    points a, b; res_p: (2, 3) residual coefficients there. tab, env: ``free_tables(omega, c,
+    om_d, dt)``. track = (u0 m, v m/s, a m/s², t_ref s): the stage's y, u0 + v τ + a τ²/2 with
+    τ = t_k − t_ref, added at both points. Fills ts[k] = t_k and w_a[k], w_b[k] = track(t_k) +
+    w(x, t_k) (m) at a and b, with n = len(ts).
+
+    Every part of w is a two-component linear recurrence over the samples: a mode's
+    homogeneous part x_h = x − x_p (x_p: steady drive response + static base load, closed
+    form) with the propagator e^{A dt}; the drive's (sin θ, cos θ) with a rotation by Ω dt; the
+    residual lags' homogeneous part with e^{−dt/C}. Every BLOCK samples each part is set
+    exactly (its propagator from t_s, sin/cos of θ), then advanced LANES samples at a time with
+    its propagator over LANES·dt: round-off grows over at most BLOCK/LANES steps whatever the
+    run length, the lanes are independent (SIMD, no latency chain), and per sample there are
+    only multiply-adds.
+
+    A part whose contribution at a point is bounded below DROP_REL of the point's scale is
+    left out there from then on (a part left out at both costs nothing): at each anchor, by a
+    bound for all later times against the sum of the bounds (a mode's homogeneous energy
+    ω² q_h² + q̇_h² never grows for C ≥ 0, so |φ q_h| ≤ |φ| (|q_h| + |q̇_h|/ω); the lags only
+    decay; the drive is a fixed sinusoid), and within a block from the sample where its decay
+    envelope falls below DROP_REL of the part that does not decay (drive + static load). Each
+    point's output depends only on its own coefficients.
+    """
+    m = omega.shape[0]
+    n = ts.shape[0]
+    nr = m + 2  # parts: the modes 0 … m−1, the drive (index m), the residual lags (m + 1)
+    ir = m + 1
+    th_s = om_d * t_s + ph
+    sn_s, cs_s = math.sin(th_s), math.cos(th_s)
     g = 1.0 / (1.0 + (c * om_d) ** 2) if c > 0.0 else 1.0
-    # Steady deflection at each point: drive amplitude (ar, ai) and the static base part.
-    ar = np.zeros(npt)
-    ai = np.zeros(npt)
-    stat = np.zeros(npt)
-    for j in range(npt):
-        for i in range(m):
-            ar[j] += phi_p[j, i] * b[i] * kv * hr[i]
-            ai[j] += phi_p[j, i] * b[i] * kv * hi[i]
-            stat[j] += phi_p[j, i] * bf[i]
-        ar[j] += res_p[j, 0] * kv * g
-        ai[j] += -res_p[j, 0] * kv * g * c * om_d
-        stat[j] += res_p[j, 2] * (-a_u)
-    e = math.exp(-dt / c) if c > 0.0 else 0.0
-    zh_p = z[0] - kv * g * (math.sin(th) - c * om_d * math.cos(th))
-    zh_f = z[1]
-    zh_u = z[2] + a_u
-    wj = np.empty(npt)
-    for k in range(n):
-        for j in range(npt):
-            wj[j] = 0.0
-        for i in range(m):
-            a = q[i]
-            b_ = qd[i]
-            if a == 0.0 and b_ == 0.0:
-                continue  # a decayed transient costs nothing
-            a1 = p[i, 0] * a + p[i, 1] * b_
-            b1 = p[i, 2] * a + p[i, 3] * b_
-            # Flush decayed transients to zero: otherwise they settle on a subnormal fixed
-            # point (0.6 × the smallest subnormal rounds back to it) and every later
-            # multiplication runs ~20× slower.
-            if abs(a1) < _TINY and abs(b1) < _TINY:
-                a1 = 0.0
-                b1 = 0.0
-            q[i] = a1
-            qd[i] = b1
-            for j in range(npt):
-                wj[j] += phi_p[j, i] * a1
-        zh_p = _flush(zh_p * e)
-        zh_f = _flush(zh_f * e)
-        zh_u = _flush(zh_u * e)
-        th = om_d * (t0 + (k + 1) * dt) + ph
-        sn, cs = math.sin(th), math.cos(th)
-        for j in range(npt):
-            out[k, j] = (wj[j] + ar[j] * sn + ai[j] * cs + stat[j]
-                         + res_p[j, 0] * zh_p + res_p[j, 1] * zh_f + res_p[j, 2] * zh_u)
-    # Restore the full states at the end time.
+    x0 = np.zeros((nr, 2))  # state of each part at t_s
+    wgt = np.zeros((nr, 2, 2))  # output weights of its two components at each point
+    stat = np.zeros(2)  # static deflection under the base load
     for i in range(m):
         bkv = b[i] * kv
-        q[i] += bkv * (hr[i] * math.sin(th) + hi[i] * math.cos(th)) + bf[i]
-        qd[i] += bkv * om_d * (hr[i] * math.cos(th) - hi[i] * math.sin(th))
-    z[0] = zh_p + kv * g * (math.sin(th) - c * om_d * math.cos(th))
-    z[1] = zh_f
-    z[2] = zh_u - a_u
+        bf = -gam[i] * a_u / (omega[i] * omega[i])
+        x0[i, 0] = q[i] - (bkv * (hr[i] * sn_s + hi[i] * cs_s) + bf)
+        x0[i, 1] = qd[i] - bkv * om_d * (hr[i] * cs_s - hi[i] * sn_s)
+        for j in range(2):
+            wgt[i, j, 0] = phi_p[j, i]
+            wgt[m, j, 0] += phi_p[j, i] * bkv * hr[i]
+            wgt[m, j, 1] += phi_p[j, i] * bkv * hi[i]
+            stat[j] += phi_p[j, i] * bf
+    # Drive: w_p = Σ φ b kV Im[H e^{iθ}] + R_p kv Im[e^{iθ}/(1 + iCΩ)], on (sin θ, cos θ).
+    zh_p = z[0] - kv * g * (sn_s - c * om_d * cs_s)
+    floor = np.empty(2)  # the scale that does not decay: static load + drive amplitude
+    for j in range(2):
+        wgt[m, j, 0] += res_p[j, 0] * kv * g
+        wgt[m, j, 1] -= res_p[j, 0] * kv * g * c * om_d
+        stat[j] -= res_p[j, 2] * a_u
+        # The three lags decay alike: one part of state e^{−τ/C}, weight R·z_h(t_s).
+        wgt[ir, j, 0] = res_p[j, 0] * zh_p + res_p[j, 1] * z[1] + res_p[j, 2] * (z[2] + a_u)
+        floor[j] = abs(stat[j]) + math.sqrt(wgt[m, j, 0] ** 2 + wgt[m, j, 1] ** 2)
+    u0, v_u, a_tr, t_ref = track[0], track[1], track[2], track[3]
+
+    act = np.arange(nr)  # parts still computed, in a fixed order
+    na = nr
+    live = np.ones((nr, 2), dtype=np.bool_)  # part counted at the point
+    bound = np.zeros((nr, 2))
+    xa = np.zeros((nr, 2))
+    cnt = np.zeros(2, dtype=np.int64)
+    tot = np.empty(2)
+    ub = np.empty(BLOCK + LANES)  # one part's two components over a block
+    vb = np.empty(BLOCK + LANES)
+    oa = np.empty(BLOCK)  # the points' sums over a block
+    ob = np.empty(BLOCK)
+    for kb in range(0, n, BLOCK):
+        nb = min(BLOCK, n - kb)
+        tk = (k0 + kb) * dt
+        tau = tk - t_s
+        # Exact anchors at t_kb, and the bounds of every part from there on.
+        for a in range(na):
+            r = act[a]
+            if r < m:
+                p11, p12, p21, p22 = mode_transition(omega[r], c, tau)
+                u = _flush(p11 * x0[r, 0] + p12 * x0[r, 1])
+                v = _flush(p21 * x0[r, 0] + p22 * x0[r, 1])
+                # √(u² + (v/ω)²) ≤ |u| + |v|/ω: squares of decayed states would underflow,
+                # and each underflow costs a slow microcode assist.
+                amp = abs(u) + abs(v) / omega[r]
+                for j in range(2):
+                    bound[r, j] = abs(wgt[r, j, 0]) * amp
+            elif r == m:
+                th = om_d * tk + ph
+                u, v = math.sin(th), math.cos(th)
+                for j in range(2):
+                    bound[r, j] = math.sqrt(wgt[r, j, 0] ** 2 + wgt[r, j, 1] ** 2)
+            else:
+                if c > 0.0:
+                    u = math.exp(-tau / c)
+                else:
+                    u = 1.0 if tau == 0.0 else 0.0
+                v = 0.0
+                for j in range(2):
+                    bound[r, j] = abs(wgt[r, j, 0]) * u
+            xa[r, 0] = u
+            xa[r, 1] = v
+        for j in range(2):
+            s = abs(stat[j])
+            for a in range(na):
+                if live[act[a], j]:
+                    s += bound[act[a], j]
+            tot[j] = s
+        s_a, s_b = stat[0], stat[1]
+        for k in range(nb):
+            oa[k] = s_a
+            ob[k] = s_b
+        kept = 0
+        for a in range(na):
+            r = act[a]
+            sig = env[r, 0]
+            for j in range(2):
+                cnt[j] = 0
+                if live[r, j] and bound[r, j] > DROP_REL * tot[j]:
+                    cnt[j] = nb
+                    if sig < 0.0 and floor[j] > 0.0:
+                        # Samples of this block before the decay envelope falls below
+                        # DROP_REL of the part that does not decay.
+                        if r < m:
+                            big = abs(wgt[r, j, 0]) * _envelope(xa[r, 0], xa[r, 1], sig,
+                                                                env[r, 1], env[r, 2])
+                        else:
+                            big = abs(wgt[r, j, 0]) * xa[r, 0]
+                        tmax = math.log(big / (DROP_REL * floor[j])) / -sig if big > 0.0 else 0.0
+                        if tmax < nb * dt:
+                            cnt[j] = int(tmax / dt) + 1 if tmax > 0.0 else 0
+                if cnt[j] < nb:
+                    live[r, j] = False
+            if live[r, 0] or live[r, 1]:
+                act[kept] = r
+                kept += 1
+            nmax = max(cnt[0], cnt[1])
+            if nmax == 0:
+                continue
+            # The part over this block: ub[k + LANES] = P(LANES dt) ub[k] from the anchor,
+            # each value added to the points as it is made (one pass, all in registers or L1).
+            u, v = xa[r, 0], xa[r, 1]
+            for l in range(min(LANES, nmax)):
+                ub[l] = tab[r, l, 0] * u + tab[r, l, 1] * v
+                vb[l] = tab[r, l, 2] * u + tab[r, l, 3] * v
+            m11, m12 = tab[r, LANES, 0], tab[r, LANES, 1]
+            m21, m22 = tab[r, LANES, 2], tab[r, LANES, 3]
+            w00, w01, w10, w11 = wgt[r, 0, 0], wgt[r, 0, 1], wgt[r, 1, 0], wgt[r, 1, 1]
+            n2 = min(cnt[0], cnt[1])
+            for k in range(n2):
+                u = ub[k]
+                v = vb[k]
+                ub[k + LANES] = m11 * u + m12 * v
+                vb[k + LANES] = m21 * u + m22 * v
+                oa[k] += w00 * u + w01 * v
+                ob[k] += w10 * u + w11 * v
+            # Past the shorter count, only the other point.
+            for k in range(n2, nmax):
+                u = ub[k]
+                v = vb[k]
+                ub[k + LANES] = m11 * u + m12 * v
+                vb[k + LANES] = m21 * u + m22 * v
+            for k in range(n2, cnt[0]):
+                oa[k] += w00 * ub[k] + w01 * vb[k]
+            for k in range(n2, cnt[1]):
+                ob[k] += w10 * ub[k] + w11 * vb[k]
+        na = kept
+        # Sample times (k0 + k)·dt, exactly as float(k0 + k)·dt: integers < 2^53 add exactly
+        # in floating point, and a table of k keeps the loop free of int → float conversions.
+        kf = float(k0 + kb)
+        # Through block slices: indices that start at 0 are what lets LLVM vectorise here.
+        t_blk, a_blk, b_blk = ts[kb:kb + nb], w_a[kb:kb + nb], w_b[kb:kb + nb]
+        for k in range(nb):
+            t_blk[k] = (kf + _KIDX[k]) * dt
+        if v_u == 0.0 and a_tr == 0.0:
+            for k in range(nb):
+                a_blk[k] = u0 + oa[k]
+                b_blk[k] = u0 + ob[k]
+        else:
+            for k in range(nb):
+                tu = t_blk[k] - t_ref
+                y = u0 + v_u * tu + 0.5 * a_tr * tu * tu
+                a_blk[k] = y + oa[k]
+                b_blk[k] = y + ob[k]

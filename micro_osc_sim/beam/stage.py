@@ -103,6 +103,8 @@ class Stage:
 
     def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position m, velocity m/s, acceleration m/s²) of all three axes at time t."""
+        if not (self._pieces[0] or self._pieces[1] or self._pieces[2]):
+            return np.array(self._rest, dtype=float), np.zeros(3), np.zeros(3)  # at rest
         pos, vel, acc = np.empty(3), np.zeros(3), np.zeros(3)
         for k in range(3):
             ps = self._pieces[k]
@@ -117,7 +119,10 @@ class Stage:
 
     def moving(self, t: float) -> bool:
         """True while any axis has a piece running at time t."""
-        return any(ps and t < ps[-1].t0 + ps[-1].duration for ps in self._pieces)
+        for ps in self._pieces:  # a plain loop: called several times per advance() segment
+            if ps and t < ps[-1].t0 + ps[-1].duration:
+                return True
+        return False
 
     def command(self, t: float, target: tuple[float, float, float], max_speed: float) -> None:
         """Start a move at time t to ``target`` (m) at ``max_speed`` (m/s, +inf = jump).
@@ -145,6 +150,8 @@ class Stage:
 
     def breakpoints(self, t_from: float, t_to: float) -> list[float]:
         """Times in (t_from, t_to) where any axis's acceleration changes (s), sorted."""
+        if not (self._pieces[0] or self._pieces[1] or self._pieces[2]):
+            return []
         out = set()
         for ps in self._pieces:
             for p in ps:

@@ -1,7 +1,9 @@
 """Real-time factor over the built-in scenes and fidelity levels, compile time and start-up.
 
 rtf = simulated time / wall time (–): above 1 the simulator runs faster than real time.
-Each scene is timed in two parts, warm (kernels compiled and loaded before timing):
+Each scene is timed in two parts, warm (kernels compiled and loaded before timing; one
+Simulator, reset() between the repeats, the first run's free part also reported on its own as
+``free_wall_first_s``):
 
 - ``free``: 0 → T_APPROACH (0.0121 s), the beam in free flight (exact propagation);
 - ``contact``: T_APPROACH → T_APPROACH + window, the coupled integration after the approach
@@ -46,6 +48,9 @@ FIDELITY = [
 CAP = 300.0  # s per timed configuration
 REPEAT_BELOW = 1.0  # s: faster runs are repeated, best of REPEATS
 REPEATS = 3
+# Runs under FAST_BELOW (s) are repeated REPEATS_FAST times: a sub-ms free part only settles
+# after ~10 runs in the forked child (its first writes copy the parent's pages, caches cold).
+FAST_BELOW, REPEATS_FAST = 0.01, 20
 
 _STARTUP = r"""
 import os, sys, time
@@ -123,8 +128,15 @@ def _time_scene(name: str, overrides: list[str], window: float | None) -> dict:
     t_free = T_APPROACH if has_approach else scene.duration
     t_end = (T_APPROACH + window if window else scene.duration) if has_approach else t_free
     best = None
-    for _ in range(REPEATS):
-        sim = Simulator(scene)
+    # One Simulator, reset() between repeats: the model build (and, for a sub-ms free part,
+    # the cold caches right after it) is a one-off, reported as free_wall_first_s.
+    sim = Simulator(scene)
+    first = None
+    repeats, i = REPEATS, 0
+    while i < repeats:
+        if i:
+            sim.reset()
+        i += 1
         w0 = time.perf_counter()
         sim.advance(t_free)
         w1 = time.perf_counter()
@@ -135,14 +147,18 @@ def _time_scene(name: str, overrides: list[str], window: float | None) -> dict:
                "n_modes": int(sim.model.beam.n_modes),
                "transitions": sum(1 for e in sim.events if e.kind == "interface"),
                "energy_residual": _finite(sim.energy_report()["residual"])}
+        first = w1 - w0 if first is None else first
         if best is None or row["free_wall_s"] + row["contact_wall_s"] < \
                 best["free_wall_s"] + best["contact_wall_s"]:
             best = row
         if w2 - w0 > REPEAT_BELOW:
             break
+        if w2 - w0 < FAST_BELOW:
+            repeats = REPEATS_FAST
     for part in ("free", "contact"):
         w = best[f"{part}_wall_s"]
         best[f"{part}_rtf"] = best[f"{part}_sim_s"] / w if w > 0 and best[f"{part}_sim_s"] else None
+    best["free_wall_first_s"] = first
     tot_w = best["free_wall_s"] + best["contact_wall_s"]
     best["total_sim_s"] = best["free_sim_s"] + best["contact_sim_s"]
     best["total_rtf"] = best["total_sim_s"] / tot_w if tot_w > 0 else None

@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy.signal import lfilter
 
 STATUS_OK = 0
@@ -33,6 +34,28 @@ class LaserConfig:
     noise_std: float = 0.0
     seed: int = 0
     range: float = 5.0e-4
+
+
+_NO_NOISE = np.zeros(0)
+
+
+@njit(cache=True)
+def _readout(f, y_ref, noise, span, d, status):
+    """d = f − y_ref (+ noise when given), status from |d| > span, d clipped to ±span (m).
+
+    One pass for what is otherwise four array operations per sample batch.
+    """
+    add = noise.shape[0] > 0
+    for k in range(f.shape[0]):
+        x = f[k] - y_ref
+        if add:
+            x = x + noise[k]
+        status[k] = STATUS_OUT_OF_RANGE if abs(x) > span else STATUS_OK
+        if x > span:
+            x = span
+        elif x < -span:
+            x = -span
+        d[k] = x
 
 
 class LaserMeter:
@@ -63,11 +86,11 @@ class LaserMeter:
         f = self._filter(y_l)
         if self._y_ref is None:
             self._y_ref = float(f[0]) if len(f) else None
-        d = f - (self._y_ref or 0.0)
-        if self.cfg.noise_std > 0.0:
-            d = d + self._rng.normal(0.0, self.cfg.noise_std, size=d.shape)
-        status = np.where(np.abs(d) > self.cfg.range, STATUS_OUT_OF_RANGE, STATUS_OK).astype(np.uint8)
-        d = np.clip(d, -self.cfg.range, self.cfg.range)
+        noise = (self._rng.normal(0.0, self.cfg.noise_std, size=f.shape)
+                 if self.cfg.noise_std > 0.0 else _NO_NOISE)
+        d = np.empty_like(f)
+        status = np.empty(f.shape, np.uint8)
+        _readout(f, self._y_ref or 0.0, noise, self.cfg.range, d, status)
         if self.cfg.resolution > 0.0:
             d = np.round(d / self.cfg.resolution) * self.cfg.resolution
         return d, status
