@@ -19,7 +19,7 @@ import time
 from numba import njit
 
 import micro_osc_sim.simulator as simulator
-from micro_osc_sim.beam.propagate import advance_modes_p, transitions
+from micro_osc_sim.beam.propagate import N_PTAB, advance_modes_p, transitions
 from micro_osc_sim.scene.load import load_scene
 from micro_osc_sim.solver import trbdf2 as tb
 
@@ -100,7 +100,7 @@ def main() -> int:
     sim.advance(0.01211)  # load every kernel
     m = sim.model
     cst = sim._coupled_constants(0.02)
-    ptab = np.empty((m.beam.n_modes, 4))
+    ptab = np.empty((m.beam.n_modes, N_PTAB))
     e = transitions(m.beam.omega, m.beam.damping_c, 1e-7, ptab)
     base = _per_call_us(_loop_exp)
     parts = {

@@ -72,6 +72,9 @@ REST_SPEED, REST_OFFSET = 1e-6, 1e-11
 # A hovering end-effector is skipped only while its air gap stays above this (m): nowhere near
 # a bridge.
 HOVER_MIN_AIR_GAP = 1e-8
+# First step (in units of the Kelvin–Voigt C) of a coupled segment whose residual-lag forcing
+# jumped: the 3-node energy quadrature integrates e^{−2τ/C} to 4e-5 at h = C/4.
+LAG_FIRST_STEP = 0.25
 
 
 class CommandError(ValueError):
@@ -208,6 +211,8 @@ class Simulator:
                                                   self.model.p_os[P_ESTAR], self.model.r0))
         self._f_b = 0.0
         self._h = np.array([1e-9, 0.0])
+        self._lag_forcing: tuple | None = None  # forcing of the last segment (_lag_forcing_now)
+        self._lag_jump = False
         self._init_air_pde()
         self.energy = np.zeros(tb.N_ENERGY)
         self.counts = np.zeros(tb.N_COUNT, dtype=np.int64)
@@ -436,9 +441,16 @@ class Simulator:
         """Advance from now to ``duration`` (default: the scene's), returning all samples."""
         return self.advance(self.scene.duration if duration is None else duration)
 
+    def _lag_forcing_now(self) -> tuple[float, float, float, float]:
+        """What the residual lags z relax towards in a segment: (ü_y m/s², kv N·m, Ω rad/s, φ)."""
+        return (float(self.stage.state(self.t)[2][1]), self._kv, self._om_d, self._ph)
+
     def _advance_segment(self, t_next: float) -> Samples:
         """From self.t to t_next: coupled integration if the sphere interacts, else free flight."""
         self._seg_t0 = self.t  # the stage's acceleration is constant from here to t_next
+        key = self._lag_forcing_now()
+        self._lag_jump = key != self._lag_forcing
+        self._lag_forcing = key
         if self._interacting():
             if self._hovering_candidate():
                 if not self._sphere_under_beam():
@@ -616,7 +628,10 @@ class Simulator:
         air = m.air if m.air is not None else _NO_AIR
         if cst[tb.K_UNDER] < 0.5:
             self.s_eo = FLYING
-        else:
+        # Stored energy before the settle: its potential jump V_after − V_before is then part
+        # of the stored change, balanced by the energy it releases (E_TRANSITION, an output).
+        e_start = self._stored(cst)
+        if cst[tb.K_UNDER] > 0.5:
             self._settle_eo(cst)
         sph = np.array([self.y_o, self.v_o])
         ist = np.array([self.s_eo, self.s_os, self.v_imp_eo, self.v_imp_os], dtype=float)
@@ -625,10 +640,17 @@ class Simulator:
                                               self.t, self.s_eo, self.v_imp_eo, m.p_eo,
                                               self._phi_c, self._res_c, cst, air,
                                               float(acc[1]), self._f_b)])
-        e_start = self._stored(cst)
         dt = self.laser.sample_period
         if self.scene.solver.method == "reference":
             return self._advance_reference(t_next, dt)
+        c_kv = m.beam.damping_c
+        if self._lag_jump and c_kv > 0.0:
+            # The forcing of the residual lags jumped (stage ü_y, drive): z relaxes to it as
+            # e^{−τ/C}, and ż ~ Δ/C. The energy quadrature weights the start node's power by
+            # ≈ 0.2 h, so a first step h ≫ C books ≈ 0.4 h/C times the transient's true
+            # dissipation Δ·S·Δ/2 (and its share of piezo/stage work). Starting at C/4 (and
+            # growing ≤ 5× per step) resolves it; cheap: a few steps per forcing change.
+            self._h[0] = min(self._h[0], LAG_FIRST_STEP * c_kv)
         blocks = []
         while True:
             t_call, steps_call = self.t, int(self.counts[tb.C_STEPS])
@@ -779,8 +801,11 @@ class Simulator:
     def energy_report(self) -> dict:
         """Energy balance over the integrated (interacting) time (J) and its residual.
 
-        input = piezo + stage work + energy released at transitions; output = change of
-        stored energy + every dissipation. residual = (input − output) / max(|input|, |D|).
+        input = piezo + stage work; output = change of stored energy + every dissipation +
+        the energy released at state transitions (V_before − V_after, e.g. U_cap(g_enter) when
+        a bridge condenses: the stored potential drops by it with no work done, so it leaves
+        the mechanical system like a dissipation). residual = (input − output) / scale, scale =
+        max(|piezo| + |stage|, Σ|D| + |released|, |stored change|).
         """
         e = self.energy
         if self.scene.solver.method != "adaptive":
@@ -791,9 +816,10 @@ class Simulator:
                "eo_air": e[tb.E_EO + FLYING], "eo_viscous": e[tb.E_EO + 1],
                "eo_impact": e[tb.E_EO + CONTACT], "os_air": e[tb.E_OS + FLYING],
                "os_viscous": e[tb.E_OS + 1], "os_impact": e[tb.E_OS + CONTACT]}
-        w_in = e[tb.E_PIEZO] + e[tb.E_STAGE] + e[tb.E_TRANSITION]
-        out = self.energy_stored_change + sum(dis.values())
-        scale = max(abs(e[tb.E_PIEZO]) + abs(e[tb.E_STAGE]), sum(abs(v) for v in dis.values()),
+        w_in = e[tb.E_PIEZO] + e[tb.E_STAGE]
+        out = self.energy_stored_change + sum(dis.values()) + e[tb.E_TRANSITION]
+        scale = max(abs(e[tb.E_PIEZO]) + abs(e[tb.E_STAGE]),
+                    sum(abs(v) for v in dis.values()) + abs(e[tb.E_TRANSITION]),
                     abs(self.energy_stored_change))
         # Nothing integrated (no interaction): no balance to speak of, not a division by ~0.
         rel = (w_in - out) / scale if scale > 1e-30 else 0.0

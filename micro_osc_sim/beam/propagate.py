@@ -13,7 +13,9 @@ solution is known in closed form (steady sinusoid + polynomial), so
 
 is exact for any h — the Duhamel integral of the paper, evaluated analytically. e^{A h} uses
 the Putzer form with over-/under-/critically damped branches chosen so nothing overflows or
-cancels (modes above ≈ the 7th are overdamped).
+cancels (modes above ≈ the 7th are overdamped). For short steps (h·max(ω, Cω²) < 0.1, or
+h/C < 0.1 for the lags) the polynomial force's response is summed as a Taylor series: through
+the particular solution its ∝ f1/ω² terms cancel to O(h²), which at h = 1e-19 s left no digit.
 
 All kernels are numba-compiled (cache=True) and allocation-free in the step.
 """
@@ -26,6 +28,17 @@ import numpy as np
 from numba import njit
 
 _TINY = 1e-250  # far below any physical modal amplitude (≈1e-12 kg^½·m), far above subnormals
+# Below this h·max(ω, Cω²) (mode) or h/C (residual lag) the response to the polynomial force is
+# summed as a Taylor series instead of through the particular solution: the particular's
+# coefficients grow like f1/ω² = ΔF/(ω² h) and cancel to O(h²) in x_p(h) − e^{Ah} x_p(0), so
+# the closed form loses ≈ log10(1/(ω h)²) digits, more with damping (at h = 1e-19 s, one ulp of
+# t ≈ 7e-4 s, the unit-ramp rate response of the 686 rad/s mode had no correct digit). At the
+# switch the closed form's relative error is ≤ 1e-10; the series needs ≤ ~17 terms there.
+_Z_SERIES = 0.1
+# Columns of a transition table row (``transitions``): exp(A h) as p11, p12, p21, p22, then
+# the response from rest over h to a unit constant force (q, q̇) and to a unit-rate ramp τ
+# (q, q̇). A table with only the first 4 columns still works (the rest is computed per call).
+N_PTAB = 8
 
 
 @njit(cache=True)
@@ -73,29 +86,67 @@ def drive_response(omega, c, omega_drive):
 
 
 @njit(cache=True)
-def _polynomial_particular(phic, f0, f1, base_force, w2, c):
-    """(c0, c1) of the particular q_p = c0 + c1 τ for forcing p0 + p1 τ.
+def _poly_series(w2, cw2, h):
+    """(a_q, a_v, b_q, b_v) of ``_poly_coefficients`` by Taylor series; w2 = ω², cw2 = Cω².
 
-    p0 = φ_c F0 − Γ a_u, p1 = φ_c F1: then c1 = p1/ω², c0 = (p0 − C ω² c1)/ω².
+    Used when h·max(ω, Cω²) < _Z_SERIES: the terms then fall by that factor per order, so the
+    sum is accurate to rounding with no cancellation. q = Σ b_k (τ/h)^k for the force 1 from
+    rest, from the ODE: (k+2)(k+1) b_{k+2} = [k = 0] h² − Cω²h (k+1) b_{k+1} − ω²h² b_k. The
+    ramp's response is the step's integrated over time (linear, time-invariant): b_q = ∫ a_q,
+    and its rate b_v = a_q.
     """
-    c1 = phic * f1 / w2
-    c0 = (phic * f0 + base_force - c * w2 * c1) / w2
-    return c0, c1
+    if h <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    ch = cw2 * h
+    wh2 = w2 * h * h
+    bm, b = 0.0, 0.0  # b_k, b_{k+1} (b_0 = b_1 = 0)
+    aq = 0.0
+    avh = 0.0  # Σ k b_k = h a_v
+    bqh = 0.0  # Σ b_k/(k+1) = b_q/h
+    for k in range(60):
+        bn = ((h * h if k == 0 else 0.0) - ch * (k + 1) * b - wh2 * bm) / ((k + 2) * (k + 1))
+        aq += bn
+        avh += (k + 2) * bn
+        bqh += bn / (k + 3)
+        if k >= 1 and abs(bn) <= 1e-17 * abs(aq) and abs(b) <= 1e-17 * abs(aq):
+            break
+        bm, b = b, bn
+    return aq, avh / h, bqh * h, aq
+
+
+@njit(cache=True)
+def _poly_coefficients(omega, c, h, p11, p12, p21, p22):
+    """(a_q, a_v, b_q, b_v): q(h), q̇(h) from rest of one mode forced by 1 (a) and by τ (b).
+
+    omega (rad/s), c (s), h (s), p: exp(A h). Series below _Z_SERIES, else closed form
+    through the particular solution (q_p = 1/ω² for 1; q_p = (τ − C)/ω² for τ).
+    """
+    w2 = omega * omega
+    cw2 = c * w2
+    if h * max(omega, cw2) < _Z_SERIES:
+        return _poly_series(w2, cw2, h)
+    return ((1.0 - p11) / w2, -p21 / w2, (h - p12 - c * (1.0 - p11)) / w2,
+            (1.0 - p22 + c * p21) / w2)
 
 
 @njit(cache=True)
 def transitions(omega, c, h, out):
     """Fill out[i] with exp(A_i h) of every mode (see mode_transition); return exp(−h/C).
 
-    What ``advance_modes_p`` needs for a step of length h: computing it once per h and
-    reusing it is what makes repeated steps of the same length cheap.
+    out: (N, N_PTAB) — columns 4..7 get the polynomial responses (``_poly_coefficients``) —
+    or (N, 4). What ``advance_modes_p`` needs for a step of length h: computing it once per h
+    and reusing it is what makes repeated steps of the same length cheap.
     """
+    full = out.shape[1] >= N_PTAB
     for i in range(omega.shape[0]):
         p11, p12, p21, p22 = mode_transition(omega[i], c, h)
         out[i, 0] = p11
         out[i, 1] = p12
         out[i, 2] = p21
         out[i, 3] = p22
+        if full:
+            out[i, 4], out[i, 5], out[i, 6], out[i, 7] = _poly_coefficients(omega[i], c, h, p11,
+                                                                            p12, p21, p22)
     return math.exp(-h / c) if c > 0.0 else 0.0
 
 
@@ -109,7 +160,7 @@ def advance_modes(q, qd, z, t0, h, omega, c, b, gam, phic, hr, hi, kv, om_d, ph,
     kv = k_mv·V_amp (N·m, 0 when the drive is off), om_d (rad/s), ph (rad): piezo moment
     M_p = kv sin(om_d t + ph). F_b(t0 + τ) = f0 + f1 τ (N, N/s). a_u: stage ü_y (m/s²).
     """
-    ptab = np.empty((omega.shape[0], 4))
+    ptab = np.empty((omega.shape[0], N_PTAB))
     e_res = transitions(omega, c, h, ptab)
     advance_modes_p(q, qd, z, t0, h, ptab, e_res, omega, c, b, gam, phic, hr, hi, kv, om_d, ph,
                     f0, f1, a_u)
@@ -123,19 +174,26 @@ def advance_modes_p(q, qd, z, t0, h, ptab, e_res, omega, c, b, gam, phic, hr, hi
     th1 = th0 + om_d * h
     s0, co0 = math.sin(th0), math.cos(th0)
     s1, co1 = math.sin(th1), math.cos(th1)
+    full = ptab.shape[1] >= N_PTAB
     for i in range(omega.shape[0]):
-        w2 = omega[i] * omega[i]
         bkv = b[i] * kv
-        c0, c1 = _polynomial_particular(phic[i], f0, f1, -gam[i] * a_u, w2, c)
         # Drive particular b kV Im[H e^{iθ}] and its rate b kV Ω Re[H e^{iθ}], at τ = 0 and h.
-        qp0 = bkv * (hr[i] * s0 + hi[i] * co0) + c0
-        qdp0 = bkv * om_d * (hr[i] * co0 - hi[i] * s0) + c1
-        qp1 = bkv * (hr[i] * s1 + hi[i] * co1) + c0 + c1 * h
-        qdp1 = bkv * om_d * (hr[i] * co1 - hi[i] * s1) + c1
+        qp0 = bkv * (hr[i] * s0 + hi[i] * co0)
+        qdp0 = bkv * om_d * (hr[i] * co0 - hi[i] * s0)
+        qp1 = bkv * (hr[i] * s1 + hi[i] * co1)
+        qdp1 = bkv * om_d * (hr[i] * co1 - hi[i] * s1)
+        # Polynomial force p0 + p1 τ (coupling force and stage): its response from rest.
+        if full:
+            aq, av, bq, bv = ptab[i, 4], ptab[i, 5], ptab[i, 6], ptab[i, 7]
+        else:
+            aq, av, bq, bv = _poly_coefficients(omega[i], c, h, ptab[i, 0], ptab[i, 1],
+                                                ptab[i, 2], ptab[i, 3])
+        p0 = phic[i] * f0 - gam[i] * a_u
+        p1 = phic[i] * f1
         dq = q[i] - qp0
         dqd = qd[i] - qdp0
-        q[i] = _flush(ptab[i, 0] * dq + ptab[i, 1] * dqd + qp1)
-        qd[i] = _flush(ptab[i, 2] * dq + ptab[i, 3] * dqd + qdp1)
+        q[i] = _flush(ptab[i, 0] * dq + ptab[i, 1] * dqd + qp1 + aq * p0 + bq * p1)
+        qd[i] = _flush(ptab[i, 2] * dq + ptab[i, 3] * dqd + qdp1 + av * p0 + bv * p1)
     _advance_residual(z, t0, h, c, kv, om_d, ph, f0, f1, a_u, e_res)
 
 
@@ -154,9 +212,20 @@ def _advance_residual(z, t0, h, c, kv, om_d, ph, f0, f1, a_u, e):
     zp0 = kv * g * (math.sin(th0) - c * om_d * math.cos(th0))
     zp1 = kv * g * (math.sin(th1) - c * om_d * math.cos(th1))
     z[0] = _flush(e * (z[0] - zp0) + zp1)
-    # Polynomial forcing f0 + f1 τ: particular (f0 − C f1) + f1 τ.
-    zf0 = f0 - c * f1
-    z[1] = _flush(e * (z[1] - zf0) + zf0 + f1 * h)
+    x = h / c
+    if x < _Z_SERIES:
+        # Short step: z = e z0 + (1 − e^{−x}) f0 + C f1 s, s = x − (1 − e^{−x}) = Σ_{k≥2}
+        # (−x)^k/k! by Horner (through the particular f0 − C f1 it cancels from O(C f1));
+        # 1 − e^{−x} = x − s without cancellation (s < x/20).
+        sh = 1.0
+        for k in range(13, 2, -1):
+            sh = 1.0 - x / k * sh
+        sx = 0.5 * x * x * sh
+        z[1] = _flush(e * z[1] + (x - sx) * f0 + c * f1 * sx)
+    else:
+        # Polynomial forcing f0 + f1 τ: particular (f0 − C f1) + f1 τ.
+        zf0 = f0 - c * f1
+        z[1] = _flush(e * (z[1] - zf0) + zf0 + f1 * h)
     z[2] = _flush(e * (z[2] + a_u) - a_u)
 
 

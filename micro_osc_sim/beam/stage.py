@@ -62,7 +62,10 @@ def plan_axis(t0: float, x0: float, v0: float, target: float, v_max: float, a_ma
         vp = v_max
     d_acc = abs(vp * vp - u * u) / (2 * a_max)
     d_dec = vp * vp / (2 * a_max)
-    d_cruise = max(dist - d_acc - d_dec, 0.0)
+    # A triangular profile (peak below v_max) has no cruise: d_acc + d_dec = dist exactly, and
+    # its rounding residue (≈ 1e-23 m) would make a cruise piece of ≈ 1e-19 s — a breakpoint,
+    # hence a coupled segment one ulp of t long, for nothing.
+    d_cruise = max(dist - d_acc - d_dec, 0.0) if vp >= v_max else 0.0
     t_acc = abs(vp - u) / a_max
     if t_acc > 0:
         pieces.append(Piece(t, t_acc, x, s * u, s * a_max * np.sign(vp - u)))

@@ -10,7 +10,8 @@ entry after it: "mid-impact"). ``run_case`` runs it in a forked child with a wal
   and said so), with any number of commands ``rejected`` on the way (CommandError, or a
   pydantic ValidationError for a NaN field, or an Event(kind="rejected"));
 - failures: ``nan`` (a non-finite sample or state), ``energy`` (|energy residual| above
-  ENERGY_TOL, adaptive integrator only), ``exception`` (any other exception type),
+  ``energy_bound(rtol)``, or above ENERGY_TOL without shrinking when rerun at a 100× tighter
+  rtol; adaptive integrator only), ``exception`` (any other exception type),
   ``scene_rejected`` (a scene inside the documented limits did not load), ``hang`` (wall cap
   exceeded), ``crash`` (the child died, e.g. a segfault).
 
@@ -33,6 +34,19 @@ RHO_GLASS = 2500.0      # kg/m³, sphere density for the r0 sweeps
 BEAM_HALF_WIDTH = 1.5e-3  # m, default beam.width / 2: the sphere interacts for |z| ≤ this
 STAGE_ACC = 1.0         # m/s², default stage.max_acceleration
 ENERGY_TOL = 1e-2       # bound on |energy_report()["residual"]| (–), adaptive integrator
+# The residual is also a global integration error: TR-BDF2 holds the local error of each step
+# (O(h³)) at ≈ rtol, so h ∝ rtol^(1/3) and the global error, the energy balance's included,
+# is O(h²) ∝ rtol^(2/3). Measured on the 12 stress cases whose residual exceeded ENERGY_TOL
+# only through the tolerance (rtol 7e-4 … 0.29, each rerun at 10× and 100× tighter,
+# bench/energy_diagnosis.py --sweep 1,0.1,0.01): mean exponent 0.71 per decade, |residual| ≤
+# 2.65 rtol^(2/3). 11 of them are undamped beams: their only energy flow is the contact's
+# (~1e-11 J), so the relative residual shows what a damped beam's 1e-6 J flow hides.
+# The bound is ENERGY_RTOL_K rtol^(2/3) above ENERGY_TOL (2× that margin; equal to ENERGY_TOL at
+# rtol = 8.9e-5, 1.08e-2 at the default 1e-4), and a case inside the band must *converge*:
+# rerun at ENERGY_RERUN × its rtol it must meet the bound there too (``energy_bound``). A
+# missing or wrong power term does not shrink with the tolerance and is still caught.
+ENERGY_RTOL_K = 5.0
+ENERGY_RERUN = 1e-2
 # Below this absolute residual (J) the relative one is round-off on a balance with almost no
 # energy flow (e.g. V_amp = 0: 1e-27 J over a scale of 1e-36 J); a sphere weight over the
 # 1e-12 m hysteresis band is 1e-19 J.
@@ -77,6 +91,11 @@ class Case:
         """A Python snippet that reruns this case (copy into .venv/bin/python -c)."""
         return ("from micro_osc_sim.bench.stress import Case, run_case; "
                 f"print(run_case(Case(**{self.as_dict()!r})))")
+
+
+def energy_bound(rtol: float, tol: float = ENERGY_TOL) -> float:
+    """Largest |energy residual| (–) accepted at solver.rtol: max(tol, K rtol^(2/3))."""
+    return max(tol, ENERGY_RTOL_K * rtol ** (2.0 / 3.0))
 
 
 def sphere_overrides(r0: float) -> list[str]:
@@ -274,11 +293,26 @@ def execute(case: Case) -> dict:
     res["steps"] = int(sim.counts[0])
     res["transitions"] = sum(1 for e in sim.events if e.kind == "interface")
     res["wall_s"] = time.perf_counter() - w0
-    if case.energy_check and not (abs(res["energy_residual"]) <= case.energy_tol
+    rel, rtol = abs(res["energy_residual"]), float(scene.solver.rtol)
+    if case.energy_check and not (rel <= case.energy_tol
                                   or abs(res["energy_residual_abs"]) <= ENERGY_ABS_FLOOR):
-        res.update(outcome="energy", detail=f"energy residual {res['energy_residual']:.3e} "
-                   f"(abs {res['energy_residual_abs']:.3e} J) exceeds {case.energy_tol}")
-        return res
+        bound = energy_bound(rtol, case.energy_tol)
+        if not rel <= bound:
+            res.update(outcome="energy", detail=f"energy residual {res['energy_residual']:.3e} "
+                       f"(abs {res['energy_residual_abs']:.3e} J) exceeds {bound:.3g} "
+                       f"(rtol = {rtol:.3g})")
+            return res
+        # Inside the band the tolerance allows: the residual must shrink with the tolerance.
+        tight = replace(case, overrides=(*case.overrides,
+                                         f"solver.rtol={rtol * ENERGY_RERUN!r}"))
+        r2 = execute(tight)
+        res["energy_rerun"] = {"rtol": rtol * ENERGY_RERUN, "outcome": r2["outcome"],
+                               "energy_residual": r2.get("energy_residual", math.nan)}
+        if r2["outcome"] not in PASS:
+            res.update(outcome=r2["outcome"], detail=f"energy residual "
+                       f"{res['energy_residual']:.3e} at rtol = {rtol:.3g} does not converge: "
+                       f"at rtol = {rtol * ENERGY_RERUN:.3g}: {r2['detail']}")
+            return res
     res["outcome"] = "completed"
     return res
 

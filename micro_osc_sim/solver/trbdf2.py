@@ -31,7 +31,7 @@ import math
 import numpy as np
 from numba import njit
 
-from micro_osc_sim.beam.propagate import advance_modes, advance_modes_p, transitions
+from micro_osc_sim.beam.propagate import N_PTAB, advance_modes, advance_modes_p, transitions
 from micro_osc_sim.interfaces.air_film_pde import SCHEME_TRBDF2, air_pde_force, air_pde_step
 from micro_osc_sim.interfaces.air_film_qs import air_qs_damping
 from micro_osc_sim.interfaces.states import (
@@ -418,8 +418,8 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
     ku1 = kud1 = ku2 = kud2 = 0.0
     # Ladder cache (last slot: scratch for steps off the ladder).
     lad = LADDER_N
-    c_p1 = np.empty((lad + 1, n, 4))
-    c_p2 = np.empty((lad + 1, n, 4))
+    c_p1 = np.empty((lad + 1, n, N_PTAB))
+    c_p2 = np.empty((lad + 1, n, N_PTAB))
     c_e = np.empty((lad + 1, 2))
     c_k = np.empty((lad + 1, 4))
     c_q1 = np.empty((lad + 1, n))

@@ -7,7 +7,14 @@ import pytest
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
-from micro_osc_sim.beam.propagate import advance_modes, drive_response, mode_transition
+from micro_osc_sim.beam.propagate import (
+    N_PTAB,
+    advance_modes,
+    advance_modes_p,
+    drive_response,
+    mode_transition,
+    transitions,
+)
 
 
 @pytest.mark.parametrize("omega,c", [(1000.0, 1e-5), (2e5, 1e-5), (1.0 / 1e-5 * 2, 1e-5),
@@ -29,8 +36,10 @@ def test_near_critical_damping_branch_is_continuous():
     np.testing.assert_allclose(vals[2], vals[1], rtol=1e-5)
 
 
-def test_advance_matches_ode_solution_with_all_forcing_types():
+@pytest.mark.parametrize("h", [4e-4, 1e-6])
+def test_advance_matches_ode_solution_with_all_forcing_types(h):
     # Two modes, drive + linear force + base acceleration, against solve_ivp at tight tolerance.
+    # h = 4e-4 s takes the closed form for both modes, 1e-6 s the short-step series (hω < 0.1).
     omega = np.array([686.43, 22607.4])
     c = 1.87e-5
     b = np.array([3.0, -7.0])
@@ -43,7 +52,7 @@ def test_advance_matches_ode_solution_with_all_forcing_types():
         hr[i], hi[i] = drive_response(omega[i], c, om_d)
     q0 = np.array([1e-9, -2e-9])
     qd0 = np.array([3e-6, 1e-6])
-    t0, h = 0.0013, 4e-4
+    t0 = 0.0013
 
     def rhs(t, y):
         tau = t - t0
@@ -73,3 +82,81 @@ def test_residual_lag_matches_closed_form():
     sol = solve_ivp(lambda t, y: (kv * math.sin(om_d * t) - y) / c, (0, h), [0.0],
                     rtol=1e-12, atol=1e-20, method="DOP853")
     assert z[0] == pytest.approx(sol.y[0, -1], rel=1e-7)
+
+
+# Modes of the paper beam's range (rad/s, s): lightly damped, overdamped (Cω² = 1.1e6 /s > ω),
+# undamped.
+SHORT_MODES = [(686.43, 1.87e-5), (2.4e5, 1.87e-5), (5e4, 0.0)]
+
+
+@pytest.mark.parametrize("omega,c", SHORT_MODES)
+@pytest.mark.parametrize("h", [1e-19, 1e-16, 1e-13, 1e-10])
+def test_unit_ramp_over_a_short_step_matches_its_taylor_limit(omega, c, h):
+    # The integrator's unit response: F_b ramping 0 → 1 N over h from rest. Its rate is 1/h, so
+    # the particular solution's terms are ∝ 1/(ω² h) and used to cancel to O(h²) — at h = 1e-19
+    # s (a segment one ulp of t long) the rate response had no correct digit. Limit from the
+    # ODE's Taylor series: q = φ(h²/6 − Cω²h³/24), q̇ = φ(h/2 − Cω²h²/6) (relative error
+    # (h·max(ω, Cω²))² ≤ 1e-8 here); residual lag C ż + z = τ/h: z = x/2 − x²/6, x = h/C.
+    phi = 110.0
+    w = np.array([omega])
+    q, qd, z = np.zeros(1), np.zeros(1), np.zeros(3)
+    one = np.ones(1)
+    advance_modes(q, qd, z, 0.0, h, w, c, one, one, np.array([phi]), np.zeros(1), np.zeros(1),
+                  0.0, 1.0, 0.0, 0.0, 1.0 / h, 0.0)
+    cw2 = c * omega**2
+    assert q[0] == pytest.approx(phi * (h**2 / 6 - cw2 * h**3 / 24), rel=1e-7)
+    assert qd[0] == pytest.approx(phi * (h / 2 - cw2 * h**2 / 6), rel=1e-7)
+    if c > 0:
+        x = h / c
+        assert z[1] == pytest.approx(x / 2 - x * x / 6, rel=1e-9)
+    else:
+        assert z[1] == pytest.approx(1.0, rel=1e-15)  # C = 0: the lag is the forcing
+
+
+@pytest.mark.parametrize("omega,c", SHORT_MODES)
+def test_short_step_series_joins_the_closed_form(omega, c):
+    # Either side of the switch (h·max(ω, Cω²) = 0.1) with every forcing type and a nonzero
+    # start: the two evaluations of the same exact solution agree to rounding.
+    h_sw = 0.1 / max(omega, c * omega**2)
+    w = np.array([omega])
+    hr, hi = np.empty(1), np.empty(1)
+    hr[0], hi[0] = drive_response(omega, c, 22607.0)
+    out = []
+    for h in (h_sw * (1 - 1e-9), h_sw * (1 + 1e-9)):
+        q, qd, z = np.array([2e-10]), np.array([-3e-6]), np.array([1e-5, 2e-3, -0.5])
+        advance_modes(q, qd, z, 1e-3, h, w, c, np.array([3.0]), np.array([0.01]),
+                      np.array([110.0]), hr, hi, 4e-4, 22607.0, 0.3, 2e-3, 40.0, 0.7)
+        out.append((q[0], qd[0], *z))
+    np.testing.assert_allclose(out[0], out[1], rtol=1e-7)
+
+
+def test_residual_lag_over_a_short_step_matches_closed_form():
+    # z(0) = 0.2, forcing 0.5 + 2/h τ over x = h/C = 1e-3: z = 0.2 e^{−x} + 0.5 (1 − e^{−x}) +
+    # 2 C/h (x − 1 + e^{−x}), the last bracket from its series (it cancels in floating point).
+    c = 1.87e-5
+    h = 1e-3 * c
+    z = np.array([0.0, 0.2, 0.0])
+    e = np.zeros(0)
+    advance_modes(e.copy(), e.copy(), z, 0.0, h, e, c, e, e, e, e, e, 0.0, 1.0, 0.0, 0.5,
+                  2.0 / h, 0.0)
+    x = 1e-3
+    bracket = x**2 / 2 - x**3 / 6 + x**4 / 24 - x**5 / 120
+    ref = 0.2 * math.exp(-x) - 0.5 * math.expm1(-x) + 2.0 * c / h * bracket
+    assert z[1] == pytest.approx(ref, rel=1e-14)
+
+
+def test_four_column_table_gives_the_same_step():
+    # A table of exp(A h) only (the layout before N_PTAB) computes the polynomial responses per
+    # call: the same numbers as the cached columns.
+    omega = np.array([686.43, 2.4e5])
+    c, h = 1.87e-5, 3e-8
+    args = (omega, c, np.array([3.0, -1.0]), np.array([0.01, 0.002]), np.array([110.0, -40.0]),
+            np.zeros(2), np.zeros(2), 0.0, 1.0, 0.0, 2e-3, 40.0, 0.7)
+    out = []
+    for ncol in (4, N_PTAB):
+        tab = np.empty((2, ncol))
+        e = transitions(omega, c, h, tab)
+        q, qd, z = np.array([2e-10, 1e-12]), np.array([-3e-6, 1e-7]), np.array([0.0, 2e-3, -0.5])
+        advance_modes_p(q, qd, z, 1e-3, h, tab, e, *args)
+        out.append(np.concatenate([q, qd, z]))
+    np.testing.assert_array_equal(out[0], out[1])

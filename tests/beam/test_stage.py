@@ -33,6 +33,27 @@ def test_short_move_is_triangular():
     assert sum(p.duration for p in pieces) == pytest.approx(2 * math.sqrt(1e-4 / 1.0))
 
 
+@settings(max_examples=300, deadline=None)
+@given(d=st.floats(1e-10, 1e-3), t0=st.floats(0.0, 2e-3), x0=st.floats(-1e-3, 1e-3))
+def test_triangular_move_has_no_sliver_of_cruise(d, t0, x0):
+    # Peak speed below v_max: d_acc + d_dec = dist exactly; their rounding residue must not
+    # become a cruise piece of ~1e-19 s (a breakpoint one ulp after the apex: the simulator
+    # then integrated a segment that short).
+    pieces = plan_axis(t0, x0, 0.0, x0 + d, 1e3, 1.0)
+    assert len(pieces) == 2
+    assert pieces[1].t0 - pieces[0].t0 == pytest.approx(math.sqrt(d), rel=1e-12)
+
+
+def test_stress_case_apex_is_one_breakpoint():
+    # The 2.2e-7 m, 1.9 m/s move of a stress case whose apex came out as two breakpoints
+    # 1.1e-19 s apart.
+    s = Stage((0.0, 0.0, 0.0), 1.0, (-1, -1, -1), (1, 1, 1))
+    t0 = 0.00021562084882382283
+    s.command(t0, (0.0, 2.203565508692363e-07, 0.0), 1.9082897564848176)
+    bps = s.breakpoints(t0, 1.0)
+    assert len(bps) == 2 and bps[1] - bps[0] > 1e-4  # apex and arrival
+
+
 def test_infinite_speed_is_a_jump_without_acceleration():
     s = Stage((0.0, 0.0, 0.005), 1.0, (-1, -1, -1), (1, 1, 1))
     s.command(0.0121, (0.0, 0.0, 0.0), math.inf)

@@ -13,15 +13,17 @@ from hypothesis import HealthCheck, given, settings
 
 from micro_osc_sim.bench.isolate import CRASH, RAISED, TIMEOUT, run_isolated
 from micro_osc_sim.bench.stress import (
+    ENERGY_TOL,
     Case,
     _bad_column,
     case_from_params,
+    energy_bound,
     execute,
     run_case,
     sphere_overrides,
     travelled,
 )
-from micro_osc_sim.simulator import Samples
+from micro_osc_sim.simulator import Samples, Simulator
 from tests.stress.strategies import commands
 
 EXTREMES = {
@@ -113,3 +115,38 @@ def test_helpers_closed_forms():
     assert travelled(1.0, 0.5) == pytest.approx(0.125)          # still accelerating: a t²/2
     assert travelled(0.1, 1.0) == pytest.approx(0.1 - 0.005)    # v t − v²/(2a)
     assert math.isinf(travelled(math.inf, 1e-3))
+
+
+def test_energy_bound_follows_the_global_error_of_the_tolerance():
+    assert energy_bound(1e-8) == ENERGY_TOL
+    assert energy_bound(8e-5) == ENERGY_TOL
+    assert energy_bound(1e-4) == pytest.approx(5.0 * 1e-4 ** (2 / 3))  # 1.08e-2
+    assert energy_bound(1e-1) / energy_bound(1e-4) == pytest.approx(100.0)  # (1e3)^(2/3)
+
+
+# An undamped beam (its only energy flow is the contact's) at rtol 0.1: residual ≈ −0.35.
+LOOSE = {"V_amp": 40.0, "C": 0.0, "rtol": 0.1}
+
+
+def test_loose_tolerance_residual_passes_by_converging():
+    r = execute(case_from_params(LOOSE))
+    assert r["outcome"] == "completed"
+    assert ENERGY_TOL < abs(r["energy_residual"]) <= energy_bound(0.1)
+    rerun = r["energy_rerun"]
+    assert rerun["rtol"] == pytest.approx(1e-3) and rerun["outcome"] == "completed"
+    assert abs(rerun["energy_residual"]) < abs(r["energy_residual"]) / 10
+
+
+def test_an_error_that_does_not_shrink_with_the_tolerance_is_caught(monkeypatch):
+    # A bookkeeping defect (here: 0.2 of the scale added to every residual) stays when the case
+    # is rerun 100× tighter, where the bound is 0.062: the band does not hide it.
+    report = Simulator.energy_report
+
+    def biased(self):
+        rep = report(self)
+        rep["residual"] += 0.2
+        return rep
+
+    monkeypatch.setattr(Simulator, "energy_report", biased)
+    r = execute(case_from_params(LOOSE))
+    assert r["outcome"] == "energy" and "does not converge" in r["detail"]
