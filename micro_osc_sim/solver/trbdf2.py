@@ -32,6 +32,7 @@ import numpy as np
 from numba import njit
 
 from micro_osc_sim.beam.propagate import (
+    N_PTAB,
     advance_modes_p,
     advance_modes_sc,
     transitions,
@@ -432,8 +433,8 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
     jac = np.empty((3, 3))
     rhs = np.empty(3)
     part = np.empty(5)
-    ptab_s = np.empty((n, 4))  # transitions of a sample's offset
-    ptab_dt = np.empty((n, 4))  # transitions of one sample period
+    ptab_s = np.empty((n, N_PTAB))  # transitions of a sample's offset
+    ptab_dt = np.empty((n, N_PTAB))  # transitions of one sample period
     e_dt = transitions(om_n, c, dt_sample, ptab_dt)
     ew = np.empty(6)       # energy work: zd, sz
     pw = np.empty((3, 6))  # powers at the three nodes of a step
@@ -837,7 +838,7 @@ def new_ladder(n_modes: int) -> tuple:
     fills slots on first use; clear the last array (the slot flags) to invalidate.
     """
     n, lad = n_modes, LADDER_N
-    return (np.empty((lad + 1, n, 4)), np.empty((lad + 1, n, 4)), np.empty((lad + 1, 2)),
+    return (np.empty((lad + 1, n, N_PTAB)), np.empty((lad + 1, n, N_PTAB)), np.empty((lad + 1, 2)),
             np.empty((lad + 1, 4)), np.empty((lad + 1, n)), np.empty((lad + 1, n)),
             np.empty((lad + 1, 3)), np.empty((lad + 1, n)), np.empty((lad + 1, n)),
             np.empty((lad + 1, 3)), np.zeros(lad + 1, dtype=np.bool_))
