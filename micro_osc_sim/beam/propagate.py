@@ -39,6 +39,10 @@ _Z_SERIES = 0.1
 # the response from rest over h to a unit constant force (q, q̇) and to a unit-rate ramp τ
 # (q, q̇). A table with only the first 4 columns still works (the rest is computed per call).
 N_PTAB = 8
+# 1/((k+2)(k+1)) and 1/(k+3) of the series' recursion (``_poly_series``): multiplications
+# instead of two divisions per term (compile-time constants).
+_INV_K21 = 1.0 / ((np.arange(60.0) + 2.0) * (np.arange(60.0) + 1.0))
+_INV_K3 = 1.0 / (np.arange(60.0) + 3.0)
 
 
 @njit(cache=True, inline="always")
@@ -104,10 +108,10 @@ def _poly_series(w2, cw2, h):
     avh = 0.0  # Σ k b_k = h a_v
     bqh = 0.0  # Σ b_k/(k+1) = b_q/h
     for k in range(60):
-        bn = ((h * h if k == 0 else 0.0) - ch * (k + 1) * b - wh2 * bm) / ((k + 2) * (k + 1))
+        bn = ((h * h if k == 0 else 0.0) - ch * (k + 1) * b - wh2 * bm) * _INV_K21[k]
         aq += bn
         avh += (k + 2) * bn
-        bqh += bn / (k + 3)
+        bqh += bn * _INV_K3[k]
         if k >= 1 and abs(bn) <= 1e-17 * abs(aq) and abs(b) <= 1e-17 * abs(aq):
             break
         bm, b = b, bn
