@@ -10,8 +10,8 @@ entry after it: "mid-impact"). ``run_case`` runs it in a forked child with a wal
   and said so), with any number of commands ``rejected`` on the way (CommandError, or a
   pydantic ValidationError for a NaN field, or an Event(kind="rejected"));
 - failures: ``nan`` (a non-finite sample or state), ``energy`` (|energy residual| above
-  ``energy_bound(rtol)``, or above ENERGY_TOL without shrinking when rerun at a 100× tighter
-  rtol; adaptive integrator only), ``exception`` (any other exception type),
+  ENERGY_TOL that does not shrink by ENERGY_SHRINK, or below ENERGY_TOL, when rerun at a 100×
+  tighter rtol; adaptive integrator only), ``exception`` (any other exception type),
   ``scene_rejected`` (a scene inside the documented limits did not load), ``hang`` (wall cap
   exceeded), ``crash`` (the child died, e.g. a segfault).
 
@@ -41,12 +41,15 @@ ENERGY_TOL = 1e-2       # bound on |energy_report()["residual"]| (–), adaptive
 # bench/energy_diagnosis.py --sweep 1,0.1,0.01): mean exponent 0.71 per decade, |residual| ≤
 # 2.65 rtol^(2/3). 11 of them are undamped beams: their only energy flow is the contact's
 # (~1e-11 J), so the relative residual shows what a damped beam's 1e-6 J flow hides.
-# The bound is ENERGY_RTOL_K rtol^(2/3) above ENERGY_TOL (2× that margin; equal to ENERGY_TOL at
-# rtol = 8.9e-5, 1.08e-2 at the default 1e-4), and a case inside the band must *converge*:
-# rerun at ENERGY_RERUN × its rtol it must meet the bound there too (``energy_bound``). A
-# missing or wrong power term does not shrink with the tolerance and is still caught.
+# So above ENERGY_TOL a case must *converge*: rerun at ENERGY_RERUN × its rtol, its residual
+# must fall below ENERGY_TOL or by ENERGY_SHRINK (rtol^(2/3) predicts 100^(2/3) ≈ 22; the
+# measured rates, 0.7…1 per decade, give 25…100). A missing or wrong power term does not
+# shrink with the tolerance and is caught at any size. ENERGY_RTOL_K rtol^(2/3)
+# (``energy_bound``) is the size the tolerance is expected to allow; seen up to 7.7 rtol^(2/3)
+# (an undamped beam at rtol 3e-2: −0.74 → −0.079 → −8.2e-3 at 3e-3, 3e-4).
 ENERGY_RTOL_K = 5.0
 ENERGY_RERUN = 1e-2
+ENERGY_SHRINK = 5.0
 # Below this absolute residual (J) the relative one is round-off on a balance with almost no
 # energy flow (e.g. V_amp = 0: 1e-27 J over a scale of 1e-36 J); a sphere weight over the
 # 1e-12 m hysteresis band is 1e-19 J.
@@ -298,22 +301,20 @@ def execute(case: Case) -> dict:
     rel, rtol = abs(res["energy_residual"]), float(scene.solver.rtol)
     if case.energy_check and not (rel <= case.energy_tol
                                   or abs(res["energy_residual_abs"]) <= ENERGY_ABS_FLOOR):
-        bound = energy_bound(rtol, case.energy_tol)
-        if not rel <= bound:
-            res.update(outcome="energy", detail=f"energy residual {res['energy_residual']:.3e} "
-                       f"(abs {res['energy_residual_abs']:.3e} J) exceeds {bound:.3g} "
-                       f"(rtol = {rtol:.3g})")
-            return res
-        # Inside the band the tolerance allows: the residual must shrink with the tolerance.
+        # Above the bound the tolerance could allow: the residual must shrink with it.
         tight = replace(case, overrides=(*case.overrides,
                                          f"solver.rtol={rtol * ENERGY_RERUN!r}"))
         r2 = execute(tight)
+        rel2 = abs(r2.get("energy_residual", math.nan))
         res["energy_rerun"] = {"rtol": rtol * ENERGY_RERUN, "outcome": r2["outcome"],
                                "energy_residual": r2.get("energy_residual", math.nan)}
-        if r2["outcome"] not in PASS:
-            res.update(outcome=r2["outcome"], detail=f"energy residual "
-                       f"{res['energy_residual']:.3e} at rtol = {rtol:.3g} does not converge: "
-                       f"at rtol = {rtol * ENERGY_RERUN:.3g}: {r2['detail']}")
+        shrunk = rel2 <= max(case.energy_tol, rel / ENERGY_SHRINK)
+        if r2["outcome"] not in PASS or (r2["outcome"] == "completed" and not shrunk):
+            why = r2["detail"] if r2["outcome"] not in PASS else f"residual {rel2:.3e}"
+            res.update(outcome="energy", detail=f"energy residual "
+                       f"{res['energy_residual']:.3e} (abs {res['energy_residual_abs']:.3e} J) "
+                       f"at rtol = {rtol:.3g} does not converge: at rtol = "
+                       f"{rtol * ENERGY_RERUN:.3g}: {why}")
             return res
     res["outcome"] = "completed"
     return res

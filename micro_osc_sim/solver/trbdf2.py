@@ -146,14 +146,6 @@ def _piece(q, qd, z, t0, h, om_n, b, gam, phic, hr, hi, cst, fa, fb, qo, qdo, zo
                     cst[K_KV], cst[K_OM], cst[K_PH], fa, (fb - fa) / h, cst[K_AY])
 
 
-@njit(cache=True, inline="always")
-def _advance_cached(qs, qds, zs, t0, h, ptab, e_res, om_n, b, gam, phic, hr, hi, cst, f0, f1):
-    """Advance (qs, q̇s, zs) in place over [t0, t0 + h] (s) with F = f0 + f1 τ (N, N/s) and the
-    transitions of h given."""
-    advance_modes_p(qs, qds, zs, t0, h, ptab, e_res, om_n, cst[K_C], b, gam, phic, hr, hi,
-                    cst[K_KV], cst[K_OM], cst[K_PH], f0, f1, cst[K_AY])
-
-
 @njit(cache=True)
 def _unit_p(h, ptab, e_res, om_n, b, gam, phic, hr, hi, cst, phi, res, qo, qdo, zo, zdw):
     """``_unit`` with the transitions of h precomputed."""
@@ -436,6 +428,7 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
     ptab_s = np.empty((n, N_PTAB))  # transitions of a sample's offset
     ptab_dt = np.empty((n, N_PTAB))  # transitions of one sample period
     e_dt = transitions(om_n, c, dt_sample, ptab_dt)
+    cr_dt, sr_dt = math.cos(om * dt_sample), math.sin(om * dt_sample)
     ew = np.empty(6)       # energy work: zd, sz
     pw = np.empty((3, 6))  # powers at the three nodes of a step
     ku1 = kud1 = ku2 = kud2 = 0.0
@@ -599,6 +592,7 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
         # a high rate then costs one cached beam piece per sample).
         piece_prev = -1
         ts_prev = t
+        sn_p = cs_p = 0.0  # sin, cos of the drive phase at the previous sample
         while k_next * dt_sample <= t1 and n_s < n_samp_cap:
             ts = k_next * dt_sample
             if ts <= t:
@@ -608,26 +602,27 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
                     qs[i] = q[i]
                 for j in range(3):
                     zs[j] = z[j]
-            elif ts <= tg:
-                piece = 0
-                sl = (f_g - f_n) / h1
-                fs = f_n + sl * (ts - t)
-                if piece_prev == 0:
-                    _advance_cached(qs, qds, zs, ts_prev, dt_sample, ptab_dt, e_dt, om_n, b,
-                                    gam, phic, hr, hi, cst, f_n + sl * (ts_prev - t), sl)
-                else:
-                    _piece(q, qd, z, t, ts - t, om_n, b, gam, phic, hr, hi, cst, f_n, fs, qs,
-                           qds, zs, ptab_s)
             else:
-                piece = 1
-                sl = (f_1 - f_g) / h2
-                fs = f_g + sl * (ts - tg)
-                if piece_prev == 1:
-                    _advance_cached(qs, qds, zs, ts_prev, dt_sample, ptab_dt, e_dt, om_n, b,
-                                    gam, phic, hr, hi, cst, f_g + sl * (ts_prev - tg), sl)
+                # The stage piece holding ts: its start node, start force and force slope.
+                piece = 0 if ts <= tg else 1
+                if piece == 0:
+                    qn, qdn, zn, tn, fn0, sl = q, qd, z, t, f_n, (f_g - f_n) / h1
                 else:
-                    _piece(qg, qdg, zg, tg, ts - tg, om_n, b, gam, phic, hr, hi, cst, f_g, fs,
+                    qn, qdn, zn, tn, fn0, sl = qg, qdg, zg, tg, f_g, (f_1 - f_g) / h2
+                fs = fn0 + sl * (ts - tn)
+                if piece_prev == piece:
+                    # Drive phase by rotation from the previous sample (re-anchored at every
+                    # piece's first sample, so its round-off never grows past a few ulps).
+                    sn_c = sn_p * cr_dt + cs_p * sr_dt
+                    cs_c = cs_p * cr_dt - sn_p * sr_dt
+                    advance_modes_sc(qs, qds, zs, dt_sample, ptab_dt, e_dt, om_n, c, b, gam,
+                                     phic, hr, hi, kv, om, sn_p, cs_p, sn_c, cs_c,
+                                     fn0 + sl * (ts_prev - tn), sl, a_u)
+                    sn_p, cs_p = sn_c, cs_c
+                else:
+                    _piece(qn, qdn, zn, tn, ts - tn, om_n, b, gam, phic, hr, hi, cst, fn0, fs,
                            qs, qds, zs, ptab_s)
+                    sn_p, cs_p = math.sin(om * ts + ph), math.cos(om * ts + ph)
             piece_prev = piece
             ts_prev = ts
             uys, _ = _stage_y(cst, ts)

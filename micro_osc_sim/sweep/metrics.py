@@ -42,7 +42,8 @@ METRICS: dict[str, tuple[str, str]] = {
     "off_substrate_fraction": ("-", "fraction of samples after the approach with os FLYING"),
     "end_eo_state": ("-", "eo interface state at the end"),
     "end_os_state": ("-", "os interface state at the end"),
-    "energy_residual": ("-", "energy balance residual (fraction of input work)"),
+    "energy_residual": ("-", "energy balance residual (fraction of input work; NaN unless "
+                               "solver.energy_balance = true)"),
     "steps": ("-", "integrator steps"),
     "t_end_s": ("s", "simulation time reached"),
     "wall_s": ("s", "wall time of model build + run (excluded from comparisons)"),
