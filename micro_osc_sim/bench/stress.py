@@ -10,8 +10,8 @@ entry after it: "mid-impact"). ``run_case`` runs it in a forked child with a wal
   and said so), with any number of commands ``rejected`` on the way (CommandError, or a
   pydantic ValidationError for a NaN field, or an Event(kind="rejected"));
 - failures: ``nan`` (a non-finite sample or state), ``energy`` (|energy residual| above
-  ENERGY_TOL that does not shrink by ENERGY_SHRINK, or below ENERGY_TOL, when rerun at a 100×
-  tighter rtol; adaptive integrator only), ``exception`` (any other exception type),
+  ENERGY_TOL that does not converge when rerun at 100× tighter rtol, recursively: see
+  ENERGY_SHRINK; adaptive integrator only), ``exception`` (any other exception type),
   ``scene_rejected`` (a scene inside the documented limits did not load), ``hang`` (wall cap
   exceeded), ``crash`` (the child died, e.g. a segfault).
 
@@ -41,12 +41,14 @@ ENERGY_TOL = 1e-2       # bound on |energy_report()["residual"]| (–), adaptive
 # bench/energy_diagnosis.py --sweep 1,0.1,0.01): mean exponent 0.71 per decade, |residual| ≤
 # 2.65 rtol^(2/3). 11 of them are undamped beams: their only energy flow is the contact's
 # (~1e-11 J), so the relative residual shows what a damped beam's 1e-6 J flow hides.
-# So above ENERGY_TOL a case must *converge*: rerun at ENERGY_RERUN × its rtol, its residual
-# must fall below ENERGY_TOL or by ENERGY_SHRINK (rtol^(2/3) predicts 100^(2/3) ≈ 22; the
-# measured rates, 0.7…1 per decade, give 25…100). A missing or wrong power term does not
-# shrink with the tolerance and is caught at any size. ENERGY_RTOL_K rtol^(2/3)
-# (``energy_bound``) is the size the tolerance is expected to allow; seen up to 7.7 rtol^(2/3)
-# (an undamped beam at rtol 3e-2: −0.74 → −0.079 → −8.2e-3 at 3e-3, 3e-4).
+# So above ENERGY_TOL a case must *converge*: rerun at ENERGY_RERUN × its rtol (checked the
+# same way, recursively, so the chain must end below ENERGY_TOL), its residual must have shrunk
+# by ENERGY_SHRINK or be within ENERGY_RTOL_K rtol^(2/3) of the tighter rtol (``energy_bound``;
+# rtol^(2/3) predicts 100^(2/3) ≈ 22 per rerun, measured 25…100 where it is asymptotic; at
+# moderate rtol a chaotic impact sequence can make one level non-monotone: +1.2e-2, −1.3e-2,
+# −2.1e-2, 1e-4, 2e-5 at rtol 3e-2 … 3e-6). A missing or wrong power term does not shrink and
+# fails once energy_bound reaches ENERGY_TOL (rtol ≤ 8.9e-5). Seen up to 7.7 rtol^(2/3) (an
+# undamped beam at rtol 3e-2: −0.74 → −0.079 → −8.2e-3 at 3e-3, 3e-4).
 ENERGY_RTOL_K = 5.0
 ENERGY_RERUN = 1e-2
 ENERGY_SHRINK = 5.0
@@ -308,7 +310,10 @@ def execute(case: Case) -> dict:
         rel2 = abs(r2.get("energy_residual", math.nan))
         res["energy_rerun"] = {"rtol": rtol * ENERGY_RERUN, "outcome": r2["outcome"],
                                "energy_residual": r2.get("energy_residual", math.nan)}
-        shrunk = rel2 <= max(case.energy_tol, rel / ENERGY_SHRINK)
+        # It shrank, or it is within what the tighter tolerance allows (and r2 passed its own
+        # check, recursively: down the chain the residual must end below energy_tol).
+        shrunk = rel2 <= max(case.energy_tol, rel / ENERGY_SHRINK,
+                             energy_bound(rtol * ENERGY_RERUN, case.energy_tol))
         if r2["outcome"] not in PASS or (r2["outcome"] == "completed" and not shrunk):
             why = r2["detail"] if r2["outcome"] not in PASS else f"residual {rel2:.3e}"
             res.update(outcome="energy", detail=f"energy residual "
