@@ -7,7 +7,8 @@ forces in CONTACT with their partials), one exact beam piece with cached transit
 (advance_modes_p), one computation of the transitions (transitions), each in a compiled loop;
 and the whole kernel per step attempt over the 2 ms after the paper_20v approach at
 rtol 1e-2 and 1e-4 (CPU time of coupled_segment calls / attempts), with Newton iterations per
-attempt. Baseline for the ratios: one math.exp in the same kind of loop. Prints JSON.
+attempt; and the accepted steps per interface-state pair over the 10 ms after the approach at
+the default rtol 3e-2. Baseline for the ratios: one math.exp in the same kind of loop. Prints JSON.
 """
 
 from __future__ import annotations
@@ -92,6 +93,30 @@ def _kernel_per_attempt(rtol: str) -> dict:
             "newton_per_attempt": float(d[tb.C_NEWTON]) / attempts}
 
 
+def _steps_by_state(rtol: str = "3e-2", window: float = 0.01) -> dict:
+    """Accepted steps and simulated time per (eo, os) state pair over the window after the
+    paper_20v approach: where the step count goes (states from the 1 MHz samples)."""
+    sim = simulator.Simulator(load_scene("paper_20v", [f"solver.rtol={rtol}",
+                                                       "laser.sample_rate=1e6"]))
+    sim.advance(0.0121)
+    c0 = sim.counts.copy()
+    s = sim.advance(0.0121 + window)
+    d = sim.counts - c0
+    names = ("FLYING", "DIVING", "CONTACT")
+    pair = 3 * s.s_eo.astype(int) + s.s_os.astype(int)
+    total = int(d[tb.C_STEPS])
+    out = {"rtol": float(rtol), "window_s": window, "accepted": total,
+           "rejected": int(d[tb.C_REJECT]), "states": []}
+    for k in range(9):
+        n = int(d[tb.C_BY_STATE + k])
+        if n:
+            t_in = float((pair == k).sum()) * 1e-6
+            out["states"].append({"eo": names[k // 3], "os": names[k % 3], "steps": n,
+                                  "fraction_of_steps": n / total, "time_s": t_in,
+                                  "mean_step_s": t_in / n})
+    return out
+
+
 def main() -> int:
     import numpy as np
 
@@ -115,7 +140,11 @@ def main() -> int:
     }
     out = {"unit": "microseconds (CPU time)", "n_modes": m.beam.n_modes,
            "parts": [{"part": k, "us": v, "ratio_to_exp": v / base} for k, v in parts.items()],
-           "kernel": [_kernel_per_attempt(r) for r in ("1e-2", "1e-4")]}
+           # Best of 3: the first call in a process also pays one-off costs (page faults of the
+           # step-length cache, lazily loaded code) that are not a step's.
+           "kernel": [min((_kernel_per_attempt(r) for _ in range(3)),
+                          key=lambda k: k["us_per_attempt"]) for r in ("1e-2", "1e-4")],
+           "steps_by_state": _steps_by_state()}
     print(json.dumps(out, indent=2))
     return 0
 
