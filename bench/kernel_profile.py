@@ -8,7 +8,8 @@ forces in CONTACT with their partials), one exact beam piece with cached transit
 and the whole kernel per step attempt over the 2 ms after the paper_20v approach at
 rtol 1e-2 and 1e-4 (CPU time of coupled_segment calls / attempts), with Newton iterations per
 attempt; and the accepted steps per interface-state pair over the 10 ms after the approach at
-the default rtol 3e-2. Baseline for the ratios: one math.exp in the same kind of loop. Prints JSON.
+the default rtol 3e-2, and the wall time of that window at 1 kHz, 100 kHz and 1 MHz samples.
+Baseline for the ratios: one math.exp in the same kind of loop. Prints JSON.
 """
 
 from __future__ import annotations
@@ -117,6 +118,27 @@ def _steps_by_state(rtol: str = "3e-2", window: float = 0.01) -> dict:
     return out
 
 
+def _dense_output(rtol: str = "3e-2", window: float = 0.01) -> dict:
+    """Wall time (s, best of 5) of the 10 ms after the paper_20v approach at three laser rates:
+    what the samples cost on top of the steps (the work-precision bench samples at 1 MHz)."""
+    out = {"rtol": float(rtol), "window_s": window, "rates": []}
+    for rate in (1e3, 1e5, 1e6):
+        walls = []
+        for _ in range(5):
+            sim = simulator.Simulator(load_scene("paper_20v", [f"solver.rtol={rtol}",
+                                                               f"laser.sample_rate={rate}"]))
+            sim.advance(0.0121)
+            t0 = time.perf_counter()
+            sim.advance(0.0121 + window)
+            walls.append(time.perf_counter() - t0)
+        out["rates"].append({"sample_rate_hz": rate, "wall_s": min(walls)})
+    base = out["rates"][0]["wall_s"]
+    for r in out["rates"][1:]:
+        n = r["sample_rate_hz"] * window
+        r["us_per_sample"] = (r["wall_s"] - base) / n * 1e6
+    return out
+
+
 def main() -> int:
     import numpy as np
 
@@ -144,7 +166,8 @@ def main() -> int:
            # step-length cache, lazily loaded code) that are not a step's.
            "kernel": [min((_kernel_per_attempt(r) for _ in range(3)),
                           key=lambda k: k["us_per_attempt"]) for r in ("1e-2", "1e-4")],
-           "steps_by_state": _steps_by_state()}
+           "steps_by_state": _steps_by_state(),
+           "dense_output": _dense_output()}
     print(json.dumps(out, indent=2))
     return 0
 

@@ -629,7 +629,9 @@ class Simulator:
         cst[tb.K_L] = sc.piezo.calibration_amplitude
         cst[tb.K_V] = sc.piezo.calibration_amplitude * self._om_d
         # Steps resolve the drive (1/20 period): the beam is exact for any step, but the
-        # energy diagnostic integrates powers that oscillate at twice the drive frequency.
+        # coupling force is linear within a stage and the energy diagnostic integrates powers
+        # that oscillate at twice the drive frequency. (1/10 was tried with the balance off:
+        # more rejected steps and Newton failures, no fewer attempts on paper_20v.)
         cst[tb.K_HMAX] = min(sc.solver.dt_max, 2 * math.pi / self._om_d / 20)
         cst[tb.K_ENERGY] = 1.0 if sc.solver.energy_balance else 0.0
         cst[tb.K_TREF], cst[tb.K_UY0], cst[tb.K_VY0], cst[tb.K_AY] = (self.t, pos[1], vel[1],
