@@ -11,12 +11,12 @@ sphere/interface integration plugs into ``_advance_segment``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from micro_osc_sim.beam.propagate import advance_modes, free_tables, sample_free
-from micro_osc_sim.beam.stage import Stage
+from micro_osc_sim.beam.stage import Stage, resolve_target
 from micro_osc_sim.errors import SimulationError
 from micro_osc_sim.interfaces.air_film_pde import film_grid, paper_grid
 from micro_osc_sim.interfaces.air_film_qs import air_qs_damping
@@ -32,6 +32,7 @@ from micro_osc_sim.interfaces.states import (
     interface_force,
     settle_state,
 )
+from micro_osc_sim.samples import SAMPLE_FIELDS, Event, Samples  # noqa: F401 (re-exported)
 from micro_osc_sim.scene.schema import ApproachCommand, DriveCommand, Scene
 from micro_osc_sim.sensors.laser import LaserMeter
 from micro_osc_sim.solver import trbdf2 as tb
@@ -90,68 +91,6 @@ class CommandError(ValueError):
 @dataclass
 class ZeroLaser:
     """Latch the laser meter's zero reference."""
-
-
-SAMPLE_FIELDS = ("t", "laser", "status", "y_laser", "y_b", "stage", "y_o", "v_o", "g_eo",
-                 "g_os", "F_eo", "F_os", "s_eo", "s_os")
-
-
-@dataclass
-class Samples:
-    """Columns of consecutive laser-rate samples (all SI).
-
-    t (s); laser (m, the meter's relative reading); status (uint8); y_laser (m, true y_L —
-    ground truth, never the meter's output); y_b (m, end-effector surface at x_c); stage
-    (n, 3) (m); sphere: y_o (m), v_o (m/s), gaps g_eo, g_os (m), interface forces on the
-    upper bodies F_eo (on the beam), F_os (on the sphere) (N), states s_eo, s_os (uint8).
-    Columns that are constant over a free-flight segment (the resting sphere's, the meter-free
-    ones, a stage at rest) may be read-only zero-stride views: copy a column before writing.
-    """
-
-    t: np.ndarray
-    laser: np.ndarray
-    status: np.ndarray
-    y_laser: np.ndarray
-    y_b: np.ndarray
-    stage: np.ndarray
-    y_o: np.ndarray
-    v_o: np.ndarray
-    g_eo: np.ndarray
-    g_os: np.ndarray
-    F_eo: np.ndarray
-    F_os: np.ndarray
-    s_eo: np.ndarray
-    s_os: np.ndarray
-
-    @staticmethod
-    def empty() -> Samples:
-        cols = {f: np.empty(0) for f in SAMPLE_FIELDS}
-        cols["stage"] = np.empty((0, 3))
-        for f in ("status", "s_eo", "s_os"):
-            cols[f] = np.empty(0, np.uint8)
-        return Samples(**cols)
-
-    @staticmethod
-    def concat(blocks: list[Samples]) -> Samples:
-        blocks = [b for b in blocks if len(b)]
-        if not blocks:
-            return Samples.empty()
-        if len(blocks) == 1:
-            return blocks[0]
-        return Samples(**{f: np.concatenate([getattr(b, f) for b in blocks])
-                          for f in SAMPLE_FIELDS})
-
-    def __len__(self) -> int:
-        return len(self.t)
-
-
-@dataclass
-class Event:
-    """Something that happened at simulation time t (s): kind and details."""
-
-    t: float
-    kind: str
-    detail: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -356,9 +295,7 @@ class Simulator:
                                                        "enabled": action.enabled}))
         elif isinstance(action, ApproachCommand):
             pos, _, _ = self.stage.state(self.t)
-            tgt = [getattr(action, a) for a in "xyz"]
-            target = tuple((pos[k] + (tgt[k] or 0.0)) if action.relative else
-                           (pos[k] if tgt[k] is None else tgt[k]) for k in range(3))
+            target = resolve_target(pos, [getattr(action, a) for a in "xyz"], action.relative)
             msg = self.stage.check_target(target)
             if msg:
                 # Checked here, not at submit: a relative target depends on where the stage is.
@@ -440,6 +377,7 @@ class Simulator:
         if not math.isfinite(t_end):
             raise ValueError(f"t_end = {t_end!r} s must be finite")
         blocks: list[Samples] = []
+        n_events = len(self.events)
         while self.t < t_end or (self._pending and self._pending[0][0] <= self.t):
             while self._pending and self._pending[0][0] <= self.t:
                 self._apply(self._pending.pop(0)[2])
@@ -461,7 +399,7 @@ class Simulator:
             blocks.append(self._advance_segment(t_next))
             if self.stage.moving(self.t):
                 self._refresh_geometry()
-        return Samples.concat(blocks)
+        return Samples.concat(blocks, self.events[n_events:])
 
     def run(self, duration: float | None = None) -> Samples:
         """Advance from now to ``duration`` (default: the scene's), returning all samples."""
@@ -584,8 +522,15 @@ class Simulator:
         if moving:
             stage = self._stage_track(ts)
         g_eo = (self.y_o - r0) - y_b if present else nan
-        return Samples(ts, zero, ok, y_l, y_b, stage, y_o, zero, g_eo, g_os, zero, f_os, s_eo,
-                       s_os)
+        return Samples(ts, zero, ok, y_l, y_b, stage, self._moving_column(ts), y_o, zero, g_eo,
+                       g_os, zero, f_os, s_eo, s_os)
+
+    def _moving_column(self, ts: np.ndarray) -> np.ndarray:
+        """StageState.moving at the sample times ts (s): a read-only constant view at rest."""
+        t_stop = self.stage.stop_time()
+        if len(ts) == 0 or t_stop <= ts[0]:
+            return _constant_rows(np.zeros(1, bool), len(ts))[:, 0]
+        return ts < t_stop
 
     def _constant_columns(self, n: int, values: tuple, states: tuple) -> tuple:
         """Read-only columns n long of the 5 float values, the last 3 as an (n, 3) block, and
@@ -838,7 +783,8 @@ class Simulator:
         stage = self._stage_track(ts)
         y_l = rows[:, tb.S_YL]
         d, status = self.laser.measure(y_l)
-        return Samples(ts, d, status, y_l, rows[:, tb.S_YB], stage, rows[:, tb.S_YO],
+        return Samples(ts, d, status, y_l, rows[:, tb.S_YB], stage, self._moving_column(ts),
+                       rows[:, tb.S_YO],
                        rows[:, tb.S_VO], rows[:, tb.S_GEO], rows[:, tb.S_GOS],
                        rows[:, tb.S_FEO], rows[:, tb.S_FOS], rows[:, tb.S_SEO].astype(np.uint8),
                        rows[:, tb.S_SOS].astype(np.uint8))

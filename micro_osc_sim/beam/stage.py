@@ -84,6 +84,17 @@ def plan_axis(t0: float, x0: float, v0: float, target: float, v_max: float, a_ma
     return pieces
 
 
+def resolve_target(position, target, relative: bool) -> tuple[float, float, float]:
+    """The absolute stage target (m) a command means, from the stage ``position`` (m) now.
+
+    target: (x, y, z) with None for an axis the command leaves alone; relative: the values are
+    displacements from ``position`` (None = 0), else absolute positions (None = stay).
+    """
+    if relative:
+        return tuple(float(position[k] + (target[k] or 0.0)) for k in range(3))
+    return tuple(float(position[k] if target[k] is None else target[k]) for k in range(3))
+
+
 @dataclass
 class Stage:
     """Three-axis stage: position u = (u_x, u_y, u_z) of the beam root, m.
@@ -128,6 +139,10 @@ class Stage:
             if ps and t < ps[-1].t0 + ps[-1].duration:
                 return True
         return False
+
+    def stop_time(self) -> float:
+        """Time (s) at which the last running piece of any axis ends; −inf when at rest."""
+        return max((ps[-1].t0 + ps[-1].duration for ps in self._pieces if ps), default=-math.inf)
 
     def command(self, t: float, target: tuple[float, float, float], max_speed: float) -> None:
         """Start a move at time t to ``target`` (m) at ``max_speed`` (m/s, +inf = jump).

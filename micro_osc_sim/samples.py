@@ -1,0 +1,89 @@
+"""What the Simulator hands to every sink: consecutive laser-rate Samples and the Events.
+
+A sink (the node, ``run``, ``resim``, sweeps, rerun, plots) needs nothing else: the columns
+carry the ground truth and the meter's reading, ``moving`` says whether the stage moves at each
+sample, and ``events`` lists what happened during the advance that produced the block. No sink
+reads the live Simulator. All quantities are SI.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+SAMPLE_FIELDS = ("t", "laser", "status", "y_laser", "y_b", "stage", "moving", "y_o", "v_o",
+                 "g_eo", "g_os", "F_eo", "F_os", "s_eo", "s_os")
+
+
+@dataclass
+class Event:
+    """Something that happened at simulation time t (s): kind and details.
+
+    Kinds: ``interface`` (detail: interface eo/os, from, to, closing_velocity m/s at a CONTACT
+    entry), ``lift_off``, ``landing``, ``drive``, ``approach``, ``zero_laser``, ``rejected``
+    (detail: reason).
+    """
+
+    t: float
+    kind: str
+    detail: dict = field(default_factory=dict)
+
+
+@dataclass
+class Samples:
+    """Columns of consecutive laser-rate samples (all SI), and the events of the same advance.
+
+    t (s); laser (m, the meter's relative reading); status (uint8); y_laser (m, true y_L —
+    ground truth, never the meter's output); y_b (m, end-effector surface at x_c); stage
+    (n, 3) (m); moving (bool, the stage moves at t); sphere: y_o (m), v_o (m/s), gaps g_eo,
+    g_os (m), interface forces on the upper bodies F_eo (on the beam), F_os (on the sphere)
+    (N), states s_eo, s_os (uint8). events: the Events of the advance that made this block
+    (also those with no sample after them).
+    Columns that are constant over a free-flight segment (the resting sphere's, the meter-free
+    ones, a stage at rest) may be read-only zero-stride views: copy a column before writing.
+    """
+
+    t: np.ndarray
+    laser: np.ndarray
+    status: np.ndarray
+    y_laser: np.ndarray
+    y_b: np.ndarray
+    stage: np.ndarray
+    moving: np.ndarray
+    y_o: np.ndarray
+    v_o: np.ndarray
+    g_eo: np.ndarray
+    g_os: np.ndarray
+    F_eo: np.ndarray
+    F_os: np.ndarray
+    s_eo: np.ndarray
+    s_os: np.ndarray
+    events: list[Event] = field(default_factory=list)
+
+    @staticmethod
+    def empty(events: list[Event] | None = None) -> Samples:
+        cols = {f: np.empty(0) for f in SAMPLE_FIELDS}
+        cols["stage"] = np.empty((0, 3))
+        cols["moving"] = np.empty(0, bool)
+        for f in ("status", "s_eo", "s_os"):
+            cols[f] = np.empty(0, np.uint8)
+        return Samples(**cols, events=list(events or []))
+
+    @staticmethod
+    def concat(blocks: list[Samples], events: list[Event] | None = None) -> Samples:
+        """One block of the rows of ``blocks``; its events are ``events`` if given, else theirs."""
+        evs = list(events) if events is not None else [e for b in blocks for e in b.events]
+        blocks = [b for b in blocks if len(b)]
+        if not blocks:
+            return Samples.empty(evs)
+        if len(blocks) == 1 and events is None:
+            return blocks[0]
+        if len(blocks) == 1:
+            b = blocks[0]
+            return Samples(**{f: getattr(b, f) for f in SAMPLE_FIELDS}, events=evs)
+        return Samples(**{f: np.concatenate([getattr(b, f) for b in blocks])
+                          for f in SAMPLE_FIELDS}, events=evs)
+
+    def __len__(self) -> int:
+        return len(self.t)
