@@ -61,12 +61,11 @@ def summary(sim) -> dict:
             "residual_abs": float(r["residual_abs"]), "piezo": float(r["piezo_work"]),
             "stage": float(r["stage_work"]), "released": float(r["transition_energy"]),
             "stored_change": float(r["stored_change"]),
-            "dissipated": float(sum(r["dissipated"].values())), "steps": int(sim.counts[0]),
+            "dissipated": float(sum(r["dissipated"].values())), "steps": int(sim.counters.steps),
             "transitions": sum(1 for e in sim.events if e.kind == "interface")}
 
 
 def reference_window(case: Case, t0: float, t1: float, rtols) -> list[dict]:
-    from micro_osc_sim.solver.reference import reference_run
 
     def start(extra=()):
         c = dataclasses.replace(case, overrides=case.overrides + tuple(extra), t_end=t0,
@@ -75,7 +74,7 @@ def reference_window(case: Case, t0: float, t1: float, rtols) -> list[dict]:
             raise ValueError("a command falls inside the window")
         return replay(c)
 
-    ref = reference_run(start(), t1, rtol=1e-9)
+    ref = start().reference(t1, rtol=1e-9)
     out = []
     for rt in rtols:
         sim = start([f"solver.rtol={rt!r}"])

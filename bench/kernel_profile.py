@@ -23,6 +23,7 @@ from numba import njit
 import micro_osc_sim.simulator as simulator
 from micro_osc_sim.beam.propagate import N_PTAB, advance_modes_p, transitions
 from micro_osc_sim.scene.load import load_scene
+from micro_osc_sim.solver import layout as L
 from micro_osc_sim.solver import trbdf2 as tb
 
 
@@ -40,7 +41,7 @@ def _loop_node_forces(n, y, cst, p_eo, p_os, air):
     for i in range(n):
         a, _, _, _, _, _, _, _ = tb._node_forces(y + 1e-12 * i, 0.0, 1e-4, y - 9.7e-5 + 3e-9,
                                                  1e-9, 0.0, 0.0, 2, 2, 1e-3, 0.0, p_eo, p_os,
-                                                 cst, air)
+                                                 cst, air, 0.0)
         s += a
     return s
 
@@ -48,8 +49,8 @@ def _loop_node_forces(n, y, cst, p_eo, p_os, air):
 @njit(cache=True)
 def _loop_piece(n, q, qd, z, ptab, e, om, b, gam, phic, hr, hi, cst):
     for _ in range(n):
-        advance_modes_p(q, qd, z, 0.0, 1e-7, ptab, e, om, cst[tb.K_C], b, gam, phic, hr, hi,
-                        cst[tb.K_KV], cst[tb.K_OM], cst[tb.K_PH], 1e-4, 0.0, 0.0)
+        advance_modes_p(q, qd, z, 0.0, 1e-7, ptab, e, om, cst[L.K_C], b, gam, phic, hr, hi,
+                        cst[L.K_KV], cst[L.K_OM], cst[L.K_PH], 1e-4, 0.0, 0.0)
     return q[0]
 
 
@@ -83,15 +84,15 @@ def _kernel_per_attempt(rtol: str) -> dict:
         sim = simulator.Simulator(load_scene("paper_20v", [f"solver.rtol={rtol}"]))
         sim.advance(0.0121)
         spent[0] = 0.0
-        c0 = sim.counts.copy()
+        c0 = sim.counters.array.copy()
         sim.advance(0.0141)
     finally:
         simulator.tb.coupled_segment = inner
-    d = sim.counts - c0
-    attempts = int(d[tb.C_STEPS] + d[tb.C_REJECT])
-    return {"rtol": float(rtol), "attempts": attempts, "accepted": int(d[tb.C_STEPS]),
+    d = sim.counters.array - c0
+    attempts = int(d[L.C_STEPS] + d[L.C_REJECT])
+    return {"rtol": float(rtol), "attempts": attempts, "accepted": int(d[L.C_STEPS]),
             "us_per_attempt": spent[0] / attempts * 1e6,
-            "newton_per_attempt": float(d[tb.C_NEWTON]) / attempts}
+            "newton_per_attempt": float(d[L.C_NEWTON]) / attempts}
 
 
 def _steps_by_state(rtol: str = "3e-2", window: float = 0.01) -> dict:
@@ -100,16 +101,16 @@ def _steps_by_state(rtol: str = "3e-2", window: float = 0.01) -> dict:
     sim = simulator.Simulator(load_scene("paper_20v", [f"solver.rtol={rtol}",
                                                        "laser.sample_rate=1e6"]))
     sim.advance(0.0121)
-    c0 = sim.counts.copy()
+    c0 = sim.counters.array.copy()
     s = sim.advance(0.0121 + window)
-    d = sim.counts - c0
+    d = sim.counters.array - c0
     names = ("FLYING", "DIVING", "CONTACT")
     pair = 3 * s.s_eo.astype(int) + s.s_os.astype(int)
-    total = int(d[tb.C_STEPS])
+    total = int(d[L.C_STEPS])
     out = {"rtol": float(rtol), "window_s": window, "accepted": total,
-           "rejected": int(d[tb.C_REJECT]), "states": []}
+           "rejected": int(d[L.C_REJECT]), "states": []}
     for k in range(9):
-        n = int(d[tb.C_BY_STATE + k])
+        n = int(d[L.C_BY_STATE + k])
         if n:
             t_in = float((pair == k).sum()) * 1e-6
             out["states"].append({"eo": names[k // 3], "os": names[k % 3], "steps": n,

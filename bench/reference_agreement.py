@@ -18,7 +18,6 @@ from pathlib import Path
 from micro_osc_sim.analysis.signals import normalised_rms_error
 from micro_osc_sim.scene.load import load_scene
 from micro_osc_sim.simulator import Simulator
-from micro_osc_sim.solver.reference import reference_run
 
 T_APPROACH, WINDOW = 0.0121, 0.002
 
@@ -38,7 +37,7 @@ def main() -> int:
     for v in (5, 10, 20):
         sim = _start(v)
         t0 = time.perf_counter()
-        ref = reference_run(sim, T_APPROACH + WINDOW, rtol=1e-10)
+        ref = sim.reference(T_APPROACH + WINDOW, rtol=1e-10)
         w_ref = time.perf_counter() - t0
         for rtol in (1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
             s0 = _start(v, [f"solver.rtol={rtol}"])

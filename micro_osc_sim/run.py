@@ -157,9 +157,10 @@ def run_scene(source: str, overrides: list[str], duration: float | None = None,
           f"{t_compile:.1f} s numba load/compile)")
     print(f"real-time factor {sim_t / wall:.4g}" if wall > 0 else "real-time factor inf")
     print(f"laser amplitude {amp * 1e6:.4f} um over the last 20 % of the run")
-    c = sim.counts
-    print(f"integrator      {c[0]} steps, {c[1]} rejected, {c[2]} Newton iterations")
-    if c[0] and scene.solver.energy_balance:
+    c = sim.counters
+    print(f"integrator      {c.steps} steps, {c.rejected} rejected, {c.newton_iterations} "
+          f"Newton iterations")
+    if c.steps and scene.solver.energy_balance:
         print(f"energy residual {sim.energy_report()['residual']:.3e} of the input work")
     print(f"events          {len(sim.events)}: "
           + ", ".join(f"{e.kind}@{e.t:.6g}s" for e in sim.events[:8]))

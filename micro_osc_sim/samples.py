@@ -8,9 +8,21 @@ reads the live Simulator. All quantities are SI.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+
+def last_sample_index(t: float, dt: float) -> int:
+    """Largest k with k·dt <= t (exact in floating point, no tolerance fudge)."""
+    k = int(math.floor(t / dt))
+    while (k + 1) * dt <= t:
+        k += 1
+    while k * dt > t:
+        k -= 1
+    return k
+
 
 SAMPLE_FIELDS = ("t", "laser", "status", "y_laser", "y_b", "stage", "moving", "y_o", "v_o",
                  "g_eo", "g_os", "F_eo", "F_os", "s_eo", "s_os")

@@ -18,7 +18,6 @@ import numpy as np
 from micro_osc_sim.beam.propagate import advance_modes, free_tables, sample_free
 from micro_osc_sim.beam.stage import Stage, resolve_target
 from micro_osc_sim.errors import SimulationError
-from micro_osc_sim.interfaces.air_film_pde import film_grid, paper_grid
 from micro_osc_sim.interfaces.air_film_qs import air_qs_damping
 from micro_osc_sim.interfaces.contact import hertz_force, static_indentation
 from micro_osc_sim.interfaces.states import (
@@ -32,13 +31,17 @@ from micro_osc_sim.interfaces.states import (
     interface_force,
     settle_state,
 )
-from micro_osc_sim.samples import SAMPLE_FIELDS, Event, Samples  # noqa: F401 (re-exported)
-from micro_osc_sim.scene.schema import ApproachCommand, DriveCommand, Scene
+from micro_osc_sim.samples import SAMPLE_FIELDS, Event, Samples, last_sample_index  # noqa: F401
+from micro_osc_sim.scene.schema import ApproachCommand, DriveCommand, Scene, field_limits, field_unit
 from micro_osc_sim.sensors.laser import LaserMeter
+from micro_osc_sim.solver import layout as L
 from micro_osc_sim.solver import trbdf2 as tb
+from micro_osc_sim.solver.energy import stored_energy
+from micro_osc_sim.solver.equations import potential, substrate_gap
 from micro_osc_sim.solver.fixed import fixed_segment
-from micro_osc_sim.solver.forces import potential
+from micro_osc_sim.solver.layout import N_ENERGY, N_FB, PP_HLO, PP_MU, PP_PA, PP_R0, Counters
 from micro_osc_sim.solver.model import AIR_OFF, AIR_PDE, G_GRAVITY, Model, build_model
+from micro_osc_sim.solver.state import CoupledState, SegmentInputs
 
 # Stand-in air table when a scene has no air film (never evaluated: air flags are off).
 _NO_AIR = (0.0, 1.0, np.zeros(2), np.zeros(2))
@@ -47,16 +50,6 @@ _NO_AIR = (0.0, 1.0, np.zeros(2), np.zeros(2))
 # mode-shape values are refreshed at least this often (s). At the stage's speeds (≤ mm/s) the
 # spot moves < 0.1 µm in this time, a change of φ far below 1e-6.
 GEOMETRY_REFRESH = 1e-4
-
-
-def last_sample_index(t: float, dt: float) -> int:
-    """Largest k with k·dt <= t (exact in floating point, no tolerance fudge)."""
-    k = int(math.floor(t / dt))
-    while (k + 1) * dt <= t:
-        k += 1
-    while k * dt > t:
-        k -= 1
-    return k
 
 
 # An interaction that starts with more overlap than this (m) is outside the model.
@@ -94,19 +87,50 @@ class ZeroLaser:
 
 
 @dataclass
-class SimState:
-    """A copy of the dynamic state at time t (s); see docs/coupled_model.md for the symbols."""
+class SimState(CoupledState):
+    """The complete dynamic state at time t (s): ``Simulator.restore`` of a snapshot continues
+    bit-identically. Symbols: docs/coupled_model.md.
 
-    t: float
-    q: np.ndarray
-    qd: np.ndarray
-    z: np.ndarray
-    y_o: float
-    v_o: float
-    s_eo: int
-    s_os: int
-    v_imp_eo: float
-    v_imp_os: float
+    Physics: q, qd (modal, kg^½·m, kg^½·m/s), z (residual lags), y_o (m), v_o (m/s), s_eo,
+    s_os (interface states), v_imp_eo, v_imp_os (m/s), fb (F_b N, held air-film PDE correction
+    N), pde_p (PDE pressure p/p_a). Instruments and inputs: stage (pieces, rest positions),
+    laser (meter state), drive (amplitude V, frequency Hz, phase rad, enabled), pending
+    commands, k_next (next laser sample index). Integrator: h (step to try, event-retry flag),
+    lag_forcing (forcing of the last segment). Diagnostics: energy (J), counters, the stored
+    energy change (J), events.
+    """
+
+    fb: np.ndarray | None = None
+    pde_p: np.ndarray | None = None
+    stage: tuple | None = None
+    laser: tuple | None = None
+    drive: tuple | None = None
+    pending: tuple = ()
+    seq: int = 0
+    k_next: int = 0
+    h: np.ndarray | None = None
+    lag_forcing: tuple | None = None
+    energy: np.ndarray | None = None
+    counters: np.ndarray | None = None
+    energy_stored_change: float = 0.0
+    events: tuple = ()
+
+
+_LIMIT_TEXT = {"ge": "must be >= {}", "gt": "must be > {}", "le": "exceeds the limit {}",
+               "lt": "must be < {}"}
+
+
+def _check_field(cls, prefix: str, name: str, v: float) -> None:
+    """CommandError unless v is finite and within the schema bounds of ``cls.name``."""
+    unit = field_unit(cls, name)
+    u = f" {unit}" if unit else ""
+    if not math.isfinite(v):
+        raise CommandError(f"{prefix}.{name} = {v!r}{u}: must be a finite number")
+    for kind, bound in field_limits(cls, name).items():
+        bad = {"ge": v < bound, "gt": v <= bound, "le": v > bound, "lt": v >= bound}[kind]
+        if bad:
+            raise CommandError(f"{prefix}.{name} = {v!r}{u}: "
+                               + _LIMIT_TEXT[kind].format(f"{bound:g}{u}"))
 
 
 def resting_sphere_y(model: Model) -> float:
@@ -120,90 +144,112 @@ def resting_sphere_y(model: Model) -> float:
 class Simulator:
     """Load a scene, take timestamped commands, advance, yield samples."""
 
-    def __init__(self, scene: Scene, model: Model | None = None):
-        self.scene = scene
-        self.model = model or build_model(scene)
-        self.laser = LaserMeter(self.model.laser)
-        st = scene.stage
-        self.stage = Stage(tuple(st.position), st.max_acceleration, tuple(st.travel_min),
-                           tuple(st.travel_max))
+    def __init__(self, scene: Scene | None = None, model: Model | None = None):
+        """From a validated Scene (compiled here) or an already compiled Model."""
+        if model is None:
+            if scene is None:
+                raise ValueError("Simulator needs a scene or a model")
+            model = build_model(scene)
+        self.model = model
+        # Provenance for sinks (bag metadata, rerun labels): never read while running.
+        self.scene = model.scene
+        self.laser = LaserMeter(model.laser)
+        self.stage = Stage(model.stage_start, model.stage_max_acceleration, model.travel_min,
+                           model.travel_max)
         # Caches that outlive reset(): pure functions of their keys.
         self._free_key = None  # (dt, Ω) of the cached free_tables
         self._const_cache: dict = {}  # constant columns of free-flight samples
         self._geometry_cache: dict = {}  # mode shapes by (x_c, x_L), see _refresh_geometry
+        m = model
+        self._y_rest = resting_sphere_y(m) if m.sphere_present else math.nan
+        self._rest_force_os = 0.0
+        # The force that holds the resting sphere on the substrate: the Hertz reaction to
+        # capillary pull + weight, i.e. what lifting it would have to overcome (N).
+        self._hold_force = 0.0
+        if m.sphere_present:
+            g_rest = substrate_gap(m.y_s, m.r0, self._y_rest)
+            self._rest_force_os = float(interface_force(CONTACT, g_rest, 0.0, 0.0, m.p_os)[0])
+            self._hold_force = -float(hertz_force(g_rest, m.p_os[P_ESTAR], m.r0))
         self.reset()
 
     # ----------------------------------------------------------------- state & commands
     def reset(self) -> None:
         """Back to the scene's initial state (t = 0, beam at rest, drive as in the scene)."""
-        n = self.model.beam.n_modes
+        m = self.model
+        n = m.beam.n_modes
         self.t = 0.0
         self.q = np.zeros(n)
         self.qd = np.zeros(n)
         self.z = np.zeros(3)
         self.stage.reset()
         # Sphere at rest in contact with the substrate (docs/coupled_model.md, initial state).
-        self.y_o = resting_sphere_y(self.model) if self.scene.sphere.present else math.nan
+        self.y_o = self._y_rest
         self.v_o = 0.0
         self.s_eo = FLYING
         self.s_os = CONTACT
         self.v_imp_eo = 0.0
-        self.v_imp_os = self.scene.sphere.initial_impact_speed
-        self._y_rest = self.y_o
-        self._rest_force_os = 0.0
-        if self.scene.sphere.present:
-            self._rest_force_os = float(interface_force(
-                CONTACT, self.model.y_s - self.model.r0 - self.y_o, 0.0, 0.0, self.model.p_os)[0])
-        # The force that holds the resting sphere on the substrate: the Hertz reaction to
-        # capillary pull + weight, i.e. what lifting it would have to overcome (N).
-        self._hold_force = 0.0
-        if self.scene.sphere.present:
-            self._hold_force = -float(hertz_force(self.model.y_s - self.model.r0 - self.y_o,
-                                                  self.model.p_os[P_ESTAR], self.model.r0))
-        self._f_b = 0.0
+        self.v_imp_os = m.initial_impact_speed
+        self._fb = np.zeros(N_FB)  # F_b and the held air-film PDE correction (layout FB_*)
         self._h = np.array([1e-9, 0.0])
         self._ladder = tb.new_ladder(n)
         self._ladder_key = None
         self._lag_forcing: tuple | None = None  # forcing of the last segment (_lag_forcing_now)
         self._lag_jump = False
-        self._init_air_pde()
-        self.energy = np.zeros(tb.N_ENERGY)
-        self.counts = np.zeros(tb.N_COUNT, dtype=np.int64)
+        self._pde_p = np.ones_like(m.air_pde.r)  # air-film PDE pressure p/p_a on its nodes
+        self.energy = np.zeros(N_ENERGY)
+        self.counters = Counters()
         self.energy_stored_change = 0.0
-        d = self.scene.drive
-        self._set_drive(d.amplitude, d.frequency, d.phase, d.enabled)
+        self._set_drive(*m.initial_drive)
         self._pending: list[tuple[float, int, object]] = []
         self._seq = 0
-        for c in self.scene.commands:
-            action = c.drive or c.approach or ZeroLaser()
-            self.submit(action, c.t)
+        for t, action in m.commands:
+            self.submit(action or ZeroLaser(), t)
         self.events: list[Event] = []
         self._k_next = 0  # index of the next laser sample, at t = k / sample_rate
         self.laser.reset()
         self._refresh_geometry()
-        if self.scene.beam.initial_state == "steady":
+        if m.steady_start:
             self._set_steady_state()
         self.laser.zero(self._y_laser_now())
 
-    def _init_air_pde(self) -> None:
-        """Pressure field of the air-film PDE (ambient), its grid and parameters."""
-        sc = self.scene
-        self._dfair = 0.0
-        if self.model.air_code != AIR_PDE:
-            self._pde_r = np.linspace(0.0, 1.0, 3)
-        elif sc.model.air_grid == "paper":
-            self._pde_r = paper_grid(sc.sphere.radius, sc.model.air_nodes)
-        else:
-            # Resolves films down to 10 nm air gap (finer gaps are still covered, coarser).
-            self._pde_r = film_grid(sc.sphere.radius, sc.sphere.film, 1e-8, n=sc.model.air_nodes)
-        self._pde_p = np.ones_like(self._pde_r)
-        self._pde_par = np.array([sc.sphere.radius, sc.sphere.film, sc.fluid.air_viscosity,
-                                  sc.fluid.ambient_pressure, sc.fluid.mean_free_path])
-
     def snapshot(self) -> SimState:
-        """A copy of the dynamic state now."""
+        """A complete copy of the dynamic state now (``restore`` continues bit-identically)."""
         return SimState(self.t, self.q.copy(), self.qd.copy(), self.z.copy(), self.y_o,
-                        self.v_o, self.s_eo, self.s_os, self.v_imp_eo, self.v_imp_os)
+                        self.v_o, self.s_eo, self.s_os, self.v_imp_eo, self.v_imp_os,
+                        self._fb.copy(), self._pde_p.copy(), self.stage.get_state(),
+                        self.laser.get_state(), self.drive, tuple(self._pending), self._seq,
+                        self._k_next, self._h.copy(), self._lag_forcing, self.energy.copy(),
+                        self.counters.array.copy(), self.energy_stored_change,
+                        tuple(self.events))
+
+    def restore(self, st: SimState) -> None:
+        """Put the simulator into the state ``st`` (a ``snapshot`` of this Model's simulator)."""
+        if st.fb is None:
+            raise ValueError("restore: a partial SimState (no fb, stage, laser…); take it with "
+                             "Simulator.snapshot()")
+        n = self.model.beam.n_modes
+        if st.q.shape != (n,):
+            raise ValueError(f"restore: q has {st.q.shape[0]} modes, this model {n}")
+        self.t = float(st.t)
+        self.q, self.qd, self.z = st.q.copy(), st.qd.copy(), st.z.copy()
+        self.y_o, self.v_o = st.y_o, st.v_o
+        self.s_eo, self.s_os = st.s_eo, st.s_os
+        self.v_imp_eo, self.v_imp_os = st.v_imp_eo, st.v_imp_os
+        self._fb = st.fb.copy()
+        self._pde_p = st.pde_p.copy()
+        self.stage.set_state(st.stage)
+        self.laser.set_state(st.laser)
+        self._set_drive(*st.drive)
+        self._pending = list(st.pending)
+        self._seq = st.seq
+        self._k_next = st.k_next
+        self._h = st.h.copy()
+        self._lag_forcing = st.lag_forcing
+        self.energy = st.energy.copy()
+        self.counters = Counters(st.counters.copy())
+        self.energy_stored_change = st.energy_stored_change
+        self.events = list(st.events)
+        self._refresh_geometry()
 
     def beam_shape(self, xs: np.ndarray) -> np.ndarray:
         """Beam deflection w(x) (m, relative to the root) now, at positions xs (m) from the clamp.
@@ -245,31 +291,27 @@ class Simulator:
         self._hr, self._hi = self.model.drive_arrays(frequency)
 
     def validate(self, action) -> None:
-        """Raise CommandError (field, value, limit) if ``action`` may not be applied."""
+        """Raise CommandError (field, value, limit) if ``action`` may not be applied.
+
+        The limits are the schema's (``scene.schema.field_limits``) plus the scene's amplifier
+        limit; the message names the scene-command field (the node rewrites it to the
+        message's).
+        """
         if isinstance(action, DriveCommand):
             for name in ("amplitude", "frequency", "phase"):
-                v = getattr(action, name)
-                if not math.isfinite(v):
-                    raise CommandError(f"drive.{name} = {v!r}: must be a finite number")
-            if action.amplitude < 0:
-                raise CommandError(f"drive.amplitude = {action.amplitude!r} V: must be >= 0")
-            lim = self.scene.drive.max_amplitude
+                _check_field(DriveCommand, "drive", name, getattr(action, name))
+            lim = self.model.max_amplitude
             if action.amplitude > lim:
                 raise CommandError(f"drive.amplitude = {action.amplitude!r} V exceeds the "
                                    f"amplifier limit {lim} V")
-            if action.frequency <= 0:
-                raise CommandError(f"drive.frequency = {action.frequency!r} Hz: must be > 0")
-            if action.frequency > 1e7:
-                raise CommandError(f"drive.frequency = {action.frequency!r} Hz exceeds the "
-                                   f"function generator limit 1e7 Hz")
         elif isinstance(action, ApproachCommand):
-            if math.isnan(action.max_speed) or action.max_speed <= 0:
-                raise CommandError(f"approach.max_speed = {action.max_speed!r} m/s: must be > 0 "
+            v = action.max_speed
+            if math.isnan(v) or v <= 0:
+                raise CommandError(f"approach.max_speed = {v!r} m/s: must be > 0 "
                                    f"(inf = instantaneous)")
             for name in "xyz":
-                v = getattr(action, name)
-                if v is not None and not math.isfinite(v):
-                    raise CommandError(f"approach.{name} = {v!r} m: must be a finite number")
+                if getattr(action, name) is not None:
+                    _check_field(ApproachCommand, "approach", name, getattr(action, name))
         elif not isinstance(action, ZeroLaser):
             raise CommandError(f"unknown command type {type(action).__name__}")
 
@@ -358,7 +400,7 @@ class Simulator:
 
     def _geometry_at(self, stage_pos) -> bool:
         """Mode shapes at x_c for a prospective stage position (True if the sphere is present)."""
-        if not self.scene.sphere.present:
+        if not self.model.sphere_present:
             return False
         beam = self.model.beam
         x_c = min(max(self.model.sphere_x - stage_pos[0], 0.0), beam.length)
@@ -403,7 +445,7 @@ class Simulator:
 
     def run(self, duration: float | None = None) -> Samples:
         """Advance from now to ``duration`` (default: the scene's), returning all samples."""
-        return self.advance(self.scene.duration if duration is None else duration)
+        return self.advance(self.model.duration if duration is None else duration)
 
     def _lag_forcing_now(self) -> tuple[float, float, float, float]:
         """What the residual lags z relax towards in a segment: (ü_y m/s², kv N·m, Ω rad/s, φ)."""
@@ -426,12 +468,12 @@ class Simulator:
         return self._advance_free(t_next)
 
     def _sphere_under_beam(self) -> bool:
-        return self.scene.sphere.present and self.model.under_beam(self.stage.state(self.t)[0])
+        return self.model.sphere_present and self.model.under_beam(self.stage.state(self.t)[0])
 
     def _hovering_candidate(self) -> bool:
         """Sphere at rest on the substrate, end-effector flying above it, skipping allowed."""
-        sc = self.scene
-        if (sc.solver.air_force_fraction <= 0.0 or sc.solver.method != "adaptive"
+        so = self.model.solver
+        if (so.air_force_fraction <= 0.0 or so.method != "adaptive"
                 or self.s_eo != FLYING or self.s_os != CONTACT or self.stage.moving(self.t)):
             return False
         if abs(self.v_o) < REST_SPEED and abs(self.y_o - self._y_rest) < REST_OFFSET:
@@ -461,7 +503,7 @@ class Simulator:
         if self.model.air_code == AIR_OFF:
             return True
         g_air, _ = air_qs_damping(g_min - self.model.films_eo, *self.model.air)
-        return g_air * vmax <= self.scene.solver.air_force_fraction * self._hold_force
+        return g_air * vmax <= self.model.solver.air_force_fraction * self._hold_force
 
     def _advance_free(self, t_next: float, commit: bool = True,
                       samples: Samples | None = None) -> Samples:
@@ -513,7 +555,7 @@ class Simulator:
                     *self._free_tab, track, rows[0], rows[1], rows[2])
         ts, y_l, y_b = rows[0], rows[1], rows[2]
         r0 = self.model.r0
-        present = self.scene.sphere.present
+        present = self.model.sphere_present
         moving = self.stage.moving(self.t)
         y_o, zero, g_os, f_os, nan, stage, s_eo, s_os, ok = self._constant_columns(
             n, (self.y_o, 0.0, self.model.y_s - r0 - self.y_o,
@@ -549,7 +591,7 @@ class Simulator:
     # ----------------------------------------------------------------- coupled
     def _interacting(self) -> bool:
         """Whether the sphere must be integrated now (under the beam, or not yet at rest)."""
-        if not self.scene.sphere.present:
+        if not self.model.sphere_present:
             return False
         u, _, _ = self.stage.state(self.t)
         if self.model.under_beam(u):
@@ -560,45 +602,44 @@ class Simulator:
 
     def _coupled_constants(self, t_seg_end: float) -> np.ndarray:
         m = self.model
-        sc = self.scene
+        so = m.solver
         pos, vel, acc = self.stage.state(self.t)
-        cst = np.zeros(tb.N_CST)
-        cst[tb.K_KV], cst[tb.K_OM], cst[tb.K_PH] = self._kv, self._om_d, self._ph
-        cst[tb.K_MO], cst[tb.K_R0], cst[tb.K_YS] = m.m_o, m.r0, m.y_s
-        cst[tb.K_GRAV] = G_GRAVITY
-        cst[tb.K_UNDER] = 1.0 if m.under_beam(pos) else 0.0
-        cst[tb.K_AIR_EO] = 1.0 if m.air_code != AIR_OFF else 0.0
-        cst[tb.K_FILMS_EO], cst[tb.K_FILMS_OS] = m.films_eo, m.films_os
-        cst[tb.K_RTOL], cst[tb.K_ATOL] = sc.solver.rtol, sc.solver.atol
+        cst = np.zeros(L.N_CST)
+        cst[L.K_KV], cst[L.K_OM], cst[L.K_PH] = self._kv, self._om_d, self._ph
+        cst[L.K_MO], cst[L.K_R0], cst[L.K_YS] = m.m_o, m.r0, m.y_s
+        cst[L.K_GRAV] = G_GRAVITY
+        cst[L.K_UNDER] = 1.0 if m.under_beam(pos) else 0.0
+        cst[L.K_AIR_EO] = 1.0 if m.air_code != AIR_OFF else 0.0
+        cst[L.K_FILMS_EO], cst[L.K_FILMS_OS] = m.films_eo, m.films_os
+        cst[L.K_RTOL], cst[L.K_ATOL] = so.rtol, so.atol
         # Scales of the motion for the error norm: the calibration amplitude and its velocity.
-        cst[tb.K_L] = sc.piezo.calibration_amplitude
-        cst[tb.K_V] = sc.piezo.calibration_amplitude * self._om_d
+        cst[L.K_L] = m.error_length
+        cst[L.K_V] = m.error_length * self._om_d
         # Steps resolve the drive (1/20 period): the beam is exact for any step, but the
         # coupling force is linear within a stage and the energy diagnostic integrates powers
         # that oscillate at twice the drive frequency. (1/10 was tried with the balance off:
         # more rejected steps and Newton failures, no fewer attempts on paper_20v.)
-        cst[tb.K_HMAX] = min(sc.solver.dt_max, 2 * math.pi / self._om_d / 20)
-        cst[tb.K_ENERGY] = 1.0 if sc.solver.energy_balance else 0.0
-        cst[tb.K_TREF], cst[tb.K_UY0], cst[tb.K_VY0], cst[tb.K_AY] = (self.t, pos[1], vel[1],
+        cst[L.K_HMAX] = min(so.dt_max, 2 * math.pi / self._om_d / 20)
+        cst[L.K_ENERGY] = 1.0 if so.energy_balance else 0.0
+        cst[L.K_TREF], cst[L.K_UY0], cst[L.K_VY0], cst[L.K_AY] = (self.t, pos[1], vel[1],
                                                                       acc[1])
-        cst[tb.K_C] = m.beam.damping_c
-        cst[tb.K_HMIN] = 1e-13
-        cst[tb.K_MAXSTEPS] = PROGRESS_STEPS
-        cst[tb.K_PDE] = 1.0 if m.air_code == AIR_PDE else 0.0
+        cst[L.K_C] = m.beam.damping_c
+        cst[L.K_HMIN] = so.h_min
+        cst[L.K_MAXSTEPS] = PROGRESS_STEPS
+        cst[L.K_PDE] = 1.0 if m.air_code == AIR_PDE else 0.0
         # Above this air gap the quasi-static film is within model.air_pde_qs_error of the PDE:
         # its error is ≈ 2.4 % per unit local squeeze number σ_loc = 24 μ_air Ω R/(p_a h_c)
         # (docs/physics_air_film.md), so h_c > 0.024·24 μ_air Ω R / (p_a · error).
-        err = sc.model.air_pde_qs_error
-        cst[tb.K_PDE_HMAX] = (0.024 * 24 * sc.fluid.air_viscosity * self._om_d
-                              * (sc.sphere.radius + sc.sphere.film)
-                              / (sc.fluid.ambient_pressure * err)) if err > 0 else math.inf
-        cst[tb.K_DFAIR] = self._dfair
+        err = m.air_pde.qs_error
+        pp = m.air_pde.params
+        cst[L.K_PDE_HMAX] = (0.024 * 24 * pp[PP_MU] * self._om_d * (pp[PP_R0] + pp[PP_HLO])
+                              / (pp[PP_PA] * err)) if err > 0 else math.inf
         return cst
 
     def _stored(self, cst) -> float:
         y_b = self.stage.state(self.t)[0][1] + float(self._phi_c @ self.q + self._res_c @ self.z)
         r0 = self.model.r0
-        parts = tb.stored_energy(self.q, self.qd, self.z, self.y_o, self.v_o,
+        parts = stored_energy(self.q, self.qd, self.z, self.y_o, self.v_o,
                                  self.model.beam.omega, self._smat, cst, self.s_eo, self.s_os,
                                  self.y_o - r0 - y_b, self.model.y_s - r0 - self.y_o,
                                  self.model.p_eo, self.model.p_os)
@@ -610,22 +651,23 @@ class Simulator:
         beam = m.beam
         cst = self._coupled_constants(t_next)
         air = m.air if m.air is not None else _NO_AIR
-        if cst[tb.K_UNDER] < 0.5:
+        if cst[L.K_UNDER] < 0.5:
             self.s_eo = FLYING
         # Stored energy before the settle: its potential jump V_after − V_before is then part
         # of the stored change, balanced by the energy it releases (E_TRANSITION, an output).
         e_start = self._stored(cst)
-        if cst[tb.K_UNDER] > 0.5:
+        if cst[L.K_UNDER] > 0.5:
             self._settle_eo(cst)
         sph = np.array([self.y_o, self.v_o])
         ist = np.array([self.s_eo, self.s_os, self.v_imp_eo, self.v_imp_os], dtype=float)
         _, _, acc = self.stage.state(self.t)
-        fprev = np.array([tb.consistent_force(self.y_o, self.v_o, self.q, self.qd, self.z,
+        self._fb[L.FB_F] = tb.consistent_force(self.y_o, self.v_o, self.q, self.qd, self.z,
                                               self.t, self.s_eo, self.v_imp_eo, m.p_eo,
                                               self._phi_c, self._res_c, cst, air,
-                                              float(acc[1]), self._f_b)])
+                                              float(acc[1]), self._fb[L.FB_F])
+        fb = self._fb
         dt = self.laser.sample_period
-        if self.scene.solver.method == "reference":
+        if self.model.solver.method == "reference":
             return self._advance_reference(t_next, dt)
         c_kv = m.beam.damping_c
         if self._lag_jump and c_kv > 0.0:
@@ -642,48 +684,47 @@ class Simulator:
             self._ladder[-1][:] = False
             self._ladder_key = key
         while True:
-            t_call, steps_call = self.t, int(self.counts[tb.C_STEPS])
+            t_call, steps_call = self.t, int(self.counters.array[L.C_STEPS])
             # Room for every sample up to t_next (a step never stops halfway through its
             # samples), in blocks of at most ~64k rows.
-            cap = min(int((t_next - self.t) / dt) + 8, 65536) + int(cst[tb.K_HMAX] / dt) + 8
-            buf = np.empty((cap, tb.N_SCOL))
+            cap = min(int((t_next - self.t) / dt) + 8, 65536) + int(cst[L.K_HMAX] / dt) + 8
+            buf = np.empty((cap, L.N_SCOL))
             evb = np.empty((64, 5))
-            if self.scene.solver.method == "fixed":
+            if self.model.solver.method == "fixed":
                 status, t_reached, n_s, n_e, k_next = fixed_segment(
-                    self.t, t_next, self.scene.solver.dt_fixed, self.q, self.qd, self.z, sph,
-                    ist, fprev, beam.omega, beam.piezo_coupling, beam.base_coupling,
+                    self.t, t_next, self.model.solver.dt_fixed, self.q, self.qd, self.z, sph,
+                    ist, fb, beam.omega, beam.piezo_coupling, beam.base_coupling,
                     self._phi_c, self._res_c, self._phi_l, self._res_l, self._hr, self._hi,
-                    cst, m.p_eo, m.p_os, air, self._k_next, dt, buf, cap, evb, 64, self.counts)
+                    cst, m.p_eo, m.p_os, air, self._k_next, dt, buf, cap, evb, 64,
+                    self.counters.array)
             else:
                 status, t_reached, n_s, n_e, k_next = tb.coupled_segment(
-                    self.t, t_next, self.q, self.qd, self.z, sph, ist, fprev, beam.omega,
+                    self.t, t_next, self.q, self.qd, self.z, sph, ist, fb, beam.omega,
                     beam.piezo_coupling, beam.base_coupling, self._phi_c, self._res_c,
                     self._phi_l, self._res_l, self._hr, self._hi, self._smat, cst, m.p_eo,
                     m.p_os, air, self._h, self._k_next, dt, buf, cap, evb, 64, self.energy,
-                    self.counts, self._pde_p, self._pde_r, self._pde_par, m.qp_log_d, m.qp,
+                    self.counters.array, self._pde_p, m.air_pde.r, m.air_pde.params, m.qp_log_d, m.qp,
                     self._ladder)
             self.t = t_reached
             self._k_next = int(k_next)
             self.y_o, self.v_o = float(sph[0]), float(sph[1])
             self.s_eo, self.s_os = int(ist[0]), int(ist[1])
             self.v_imp_eo, self.v_imp_os = float(ist[2]), float(ist[3])
-            self._f_b = float(fprev[0])
-            self._dfair = float(cst[tb.K_DFAIR])
             for row in evb[:n_e]:
                 self._record_transition(row)
             if n_s:
                 blocks.append(self._coupled_samples(buf[:n_s]))
-            if status == tb.STATUS_FAIL:
-                if self.scene.solver.method == "fixed":
+            if status == L.STATUS_FAIL:
+                if self.model.solver.method == "fixed":
                     raise SimulationError(self.t, self._state_names(),
                                           f"sphere position y_o = {self.y_o!r} m",
                                           f"the fixed-step method went unstable at dt = "
-                                          f"{self.scene.solver.dt_fixed} s")
+                                          f"{self.model.solver.dt_fixed} s")
                 raise SimulationError(self.t, self._state_names(), "Newton iteration of the "
                                       "implicit step", "no convergence at the smallest step")
-            if status == tb.STATUS_DONE:
+            if status == L.STATUS_DONE:
                 break
-            n_steps = int(self.counts[tb.C_STEPS]) - steps_call
+            n_steps = int(self.counters.array[L.C_STEPS]) - steps_call
             if n_steps >= PROGRESS_STEPS and (self.t - t_call) / n_steps < MIN_MEAN_STEP:
                 raise SimulationError(self.t, self._state_names(),
                                       f"mean step {(self.t - t_call) / n_steps:.3g} s over "
@@ -696,16 +737,45 @@ class Simulator:
         self.energy_stored_change += self._stored(cst) - e_start
         return Samples.concat(blocks)
 
+    def segment_inputs(self, t_end: float) -> SegmentInputs:
+        """What the integrators hold constant from now to t_end (s): drive, mode shapes, the
+        stage's y track. ValueError if a command falls due inside (t, t_end) or the stage
+        moves in x or z there (the mode shapes would change)."""
+        for tc, _, action in self._pending:
+            if tc < t_end:  # one due exactly at t_end is applied after the segment
+                raise ValueError(f"a command ({type(action).__name__}) is due at t = {tc!r} s, "
+                                 f"inside [{self.t!r}, {t_end!r}] s; advance past it first")
+        pieces, _ = self.stage.get_state()
+        for k, name in ((0, "x"), (2, "z")):
+            ps = pieces[k]
+            if ps and self.t < ps[-1].t0 + ps[-1].duration:
+                raise ValueError(f"the stage is moving in {name} at t = {self.t!r} s (until "
+                                 f"{ps[-1].t0 + ps[-1].duration!r} s); only y motion is "
+                                 f"supported within a segment")
+        track = []
+        for tb_ in [self.t, *self.stage.breakpoints(self.t, t_end)]:
+            pos, vel, acc = self.stage.state(tb_)
+            track.append((float(tb_), float(pos[1]), float(vel[1]), float(acc[1])))
+        return SegmentInputs(self._kv, self._om_d, self._ph, self._phi_c, self._res_c,
+                             self._phi_l, self._res_l,
+                             bool(self.model.under_beam(self.stage.state(self.t)[0])),
+                             tuple(track))
+
+    def reference(self, t_end: float, **options) -> dict:
+        """SciPy reference solution from the state now to t_end (s) (``solver.reference``,
+        options as ``reference_run``); the simulator is not changed."""
+        from micro_osc_sim.solver.reference import reference_run
+
+        return reference_run(self.model, self.snapshot(), self.segment_inputs(t_end), t_end,
+                             **options)
+
     def _advance_reference(self, t_next: float, dt: float) -> Samples:
         """The same equations by SciPy's Radau with events (solver.reference), at solver.rtol."""
         from micro_osc_sim.solver.reference import reference_run
 
         # Commands due exactly at t_next are applied by advance() after this segment.
-        pending, self._pending = self._pending, []
-        try:
-            r = reference_run(self, t_next, sample_dt=dt, rtol=self.scene.solver.rtol)
-        finally:
-            self._pending = pending
+        r = reference_run(self.model, self.snapshot(), self.segment_inputs(t_next), t_next,
+                          sample_dt=dt, rtol=self.model.solver.rtol)
         f = r["final"]
         self.q, self.qd, self.z = f.q.copy(), f.qd.copy(), f.z.copy()
         self.y_o, self.v_o = float(f.y_o), float(f.v_o)
@@ -715,7 +785,7 @@ class Simulator:
         for t, iface, old, new in r["events"]:
             idx = 0 if iface == "eo" else 1
             self._record_transition((t, idx, old, new, impacts.get((round(t, 15), iface), 0.0)))
-        self.counts[tb.C_STEPS] += int(r["nfev"])
+        self.counters.array[L.C_STEPS] += int(r["nfev"])
         self.t = t_next
         ts = np.asarray(r["t"])
         if len(ts):
@@ -747,7 +817,7 @@ class Simulator:
                                   "that, start it with a gap or approach at a finite speed")
         new = int(settle_state(self.s_eo, g, p))
         if new != self.s_eo:
-            self.energy[tb.E_TRANSITION] += float(potential(self.s_eo, g, p)
+            self.energy[L.E_TRANSITION] += float(potential(self.s_eo, g, p)
                                                   - potential(new, g, p))
             self.events.append(Event(self.t, "interface", {
                 "interface": "eo", "from": STATE_NAMES[self.s_eo], "to": STATE_NAMES[new],
@@ -779,15 +849,15 @@ class Simulator:
         return pos[None, :] + vel[None, :] * tau + 0.5 * acc[None, :] * tau * tau
 
     def _coupled_samples(self, rows: np.ndarray) -> Samples:
-        ts = rows[:, tb.S_T]
+        ts = rows[:, L.S_T]
         stage = self._stage_track(ts)
-        y_l = rows[:, tb.S_YL]
+        y_l = rows[:, L.S_YL]
         d, status = self.laser.measure(y_l)
-        return Samples(ts, d, status, y_l, rows[:, tb.S_YB], stage, self._moving_column(ts),
-                       rows[:, tb.S_YO],
-                       rows[:, tb.S_VO], rows[:, tb.S_GEO], rows[:, tb.S_GOS],
-                       rows[:, tb.S_FEO], rows[:, tb.S_FOS], rows[:, tb.S_SEO].astype(np.uint8),
-                       rows[:, tb.S_SOS].astype(np.uint8))
+        return Samples(ts, d, status, y_l, rows[:, L.S_YB], stage, self._moving_column(ts),
+                       rows[:, L.S_YO],
+                       rows[:, L.S_VO], rows[:, L.S_GEO], rows[:, L.S_GOS],
+                       rows[:, L.S_FEO], rows[:, L.S_FOS], rows[:, L.S_SEO].astype(np.uint8),
+                       rows[:, L.S_SOS].astype(np.uint8))
 
     def energy_report(self) -> dict:
         """Energy balance over the integrated (interacting) time (J) and its residual.
@@ -799,25 +869,25 @@ class Simulator:
         max(|piezo| + |stage|, Σ|D| + |released|, |stored change|).
         """
         e = self.energy
-        if not self.scene.solver.energy_balance:
+        if not self.model.solver.energy_balance:
             return {"tracked": False, "residual": math.nan, "residual_abs": math.nan,
                     "note": "the energy balance is off (solver.energy_balance = false)"}
-        if self.scene.solver.method != "adaptive":
+        if self.model.solver.method != "adaptive":
             return {"tracked": False, "residual": math.nan, "residual_abs": math.nan,
                     "note": f"the energy balance is tracked by the default (adaptive) "
-                            f"integrator only, not by method '{self.scene.solver.method}'"}
-        dis = {"structural": e[tb.E_STRUCT], "residual_modes": e[tb.E_RES],
-               "eo_air": e[tb.E_EO + FLYING], "eo_viscous": e[tb.E_EO + 1],
-               "eo_impact": e[tb.E_EO + CONTACT], "os_air": e[tb.E_OS + FLYING],
-               "os_viscous": e[tb.E_OS + 1], "os_impact": e[tb.E_OS + CONTACT]}
-        w_in = e[tb.E_PIEZO] + e[tb.E_STAGE]
-        out = self.energy_stored_change + sum(dis.values()) + e[tb.E_TRANSITION]
-        scale = max(abs(e[tb.E_PIEZO]) + abs(e[tb.E_STAGE]),
-                    sum(abs(v) for v in dis.values()) + abs(e[tb.E_TRANSITION]),
+                            f"integrator only, not by method '{self.model.solver.method}'"}
+        dis = {"structural": e[L.E_STRUCT], "residual_modes": e[L.E_RES],
+               "eo_air": e[L.E_EO + FLYING], "eo_viscous": e[L.E_EO + 1],
+               "eo_impact": e[L.E_EO + CONTACT], "os_air": e[L.E_OS + FLYING],
+               "os_viscous": e[L.E_OS + 1], "os_impact": e[L.E_OS + CONTACT]}
+        w_in = e[L.E_PIEZO] + e[L.E_STAGE]
+        out = self.energy_stored_change + sum(dis.values()) + e[L.E_TRANSITION]
+        scale = max(abs(e[L.E_PIEZO]) + abs(e[L.E_STAGE]),
+                    sum(abs(v) for v in dis.values()) + abs(e[L.E_TRANSITION]),
                     abs(self.energy_stored_change))
         # Nothing integrated (no interaction): no balance to speak of, not a division by ~0.
         rel = (w_in - out) / scale if scale > 1e-30 else 0.0
-        return {"tracked": True, "piezo_work": e[tb.E_PIEZO], "stage_work": e[tb.E_STAGE],
-                "transition_energy": e[tb.E_TRANSITION],
+        return {"tracked": True, "piezo_work": e[L.E_PIEZO], "stage_work": e[L.E_STAGE],
+                "transition_energy": e[L.E_TRANSITION],
                 "stored_change": self.energy_stored_change, "dissipated": dis,
                 "residual": rel, "residual_abs": w_in - out}

@@ -104,7 +104,7 @@ def findings(run: dict) -> dict:
         else float("nan"),
         "wall_s": run["wall"],
         "real_time_factor": float(s.t[-1] / run["wall"]),
-        "steps": int(sim.counts[0]),
+        "steps": int(sim.counters.steps),
         "energy_residual": float(sim.energy_report()["residual"]),
     }
 

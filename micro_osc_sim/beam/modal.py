@@ -118,11 +118,6 @@ class ModalBeam:
         r0, _, _ = shape_rows(self.fem.mesh, x)
         return r0 @ self.fem.vectors[:, : self.n_modes]
 
-    def dphi(self, x: float) -> np.ndarray:
-        """φ_n'(x) of the retained modes (kg^-½ / m)."""
-        _, r1, _ = shape_rows(self.fem.mesh, x)
-        return r1 @ self.fem.vectors[:, : self.n_modes]
-
     def residual_coefficients(self, x: float, x_c: float) -> np.ndarray:
         """(R_p(x), R_F(x; x_c), R_u(x)): residual deflection at x per unit z_j (m per N·m, N, m/s²).
 

@@ -137,20 +137,18 @@ def _poly_coefficients(omega, c, h, p11, p12, p21, p22):
 def transitions(omega, c, h, out):
     """Fill out[i] with exp(A_i h) of every mode (see mode_transition); return exp(−h/C).
 
-    out: (N, N_PTAB) — columns 4..7 get the polynomial responses (``_poly_coefficients``) —
-    or (N, 4). What ``advance_modes_p`` needs for a step of length h: computing it once per h
+    out: (N, N_PTAB) — columns 4..7 get the polynomial responses (``_poly_coefficients``).
+    What ``advance_modes_p`` needs for a step of length h: computing it once per h
     and reusing it is what makes repeated steps of the same length cheap.
     """
-    full = out.shape[1] >= N_PTAB
     for i in range(omega.shape[0]):
         p11, p12, p21, p22 = mode_transition(omega[i], c, h)
         out[i, 0] = p11
         out[i, 1] = p12
         out[i, 2] = p21
         out[i, 3] = p22
-        if full:
-            out[i, 4], out[i, 5], out[i, 6], out[i, 7] = _poly_coefficients(omega[i], c, h, p11,
-                                                                            p12, p21, p22)
+        out[i, 4], out[i, 5], out[i, 6], out[i, 7] = _poly_coefficients(omega[i], c, h, p11, p12,
+                                                                        p21, p22)
     return math.exp(-h / c) if c > 0.0 else 0.0
 
 
@@ -185,7 +183,6 @@ def advance_modes_sc(q, qd, z, h, ptab, e_res, omega, c, b, gam, phic, hr, hi, k
                      s0, co0, s1, co1, f0, f1, a_u):
     """``advance_modes_p`` with sin/cos of the drive phase at both ends given (s0, co0 at t0;
     s1, co1 at t0 + h): the integrator evaluates them once per node for every piece."""
-    full = ptab.shape[1] >= N_PTAB
     for i in range(omega.shape[0]):
         bkv = b[i] * kv
         # Drive particular b kV Im[H e^{iθ}] and its rate b kV Ω Re[H e^{iθ}], at τ = 0 and h.
@@ -194,11 +191,7 @@ def advance_modes_sc(q, qd, z, h, ptab, e_res, omega, c, b, gam, phic, hr, hi, k
         qp1 = bkv * (hr[i] * s1 + hi[i] * co1)
         qdp1 = bkv * om_d * (hr[i] * co1 - hi[i] * s1)
         # Polynomial force p0 + p1 τ (coupling force and stage): its response from rest.
-        if full:
-            aq, av, bq, bv = ptab[i, 4], ptab[i, 5], ptab[i, 6], ptab[i, 7]
-        else:
-            aq, av, bq, bv = _poly_coefficients(omega[i], c, h, ptab[i, 0], ptab[i, 1],
-                                                ptab[i, 2], ptab[i, 3])
+        aq, av, bq, bv = ptab[i, 4], ptab[i, 5], ptab[i, 6], ptab[i, 7]
         p0 = phic[i] * f0 - gam[i] * a_u
         p1 = phic[i] * f1
         dq = q[i] - qp0
@@ -232,25 +225,6 @@ def advance_modes_sc(q, qd, z, h, ptab, e_res, omega, c, b, gam, phic, hr, hi, k
         zf0 = f0 - c * f1
         z[1] = _flush(e * (z[1] - zf0) + zf0 + f1 * h)
     z[2] = _flush(e * (z[2] + a_u) - a_u)
-
-
-@njit(cache=True)
-def deflection(q, z, phi_x, res_x):
-    """w(x) (m) from modal coordinates and residual lags; phi_x = φ_n(x), res_x = R_j(x)."""
-    w = 0.0
-    for i in range(q.shape[0]):
-        w += phi_x[i] * q[i]
-    return w + res_x[0] * z[0] + res_x[1] * z[1] + res_x[2] * z[2]
-
-
-@njit(cache=True)
-def deflection_rate(qd, zdot, phi_x, res_x):
-    """∂w/∂t (m/s) at x from modal rates and residual-lag rates."""
-    v = 0.0
-    for i in range(qd.shape[0]):
-        v += phi_x[i] * qd[i]
-    return v + res_x[0] * zdot[0] + res_x[1] * zdot[1] + res_x[2] * zdot[2]
-
 
 
 # How the free-flight sampler (sample_free) lays out its work.

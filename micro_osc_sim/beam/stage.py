@@ -140,6 +140,16 @@ class Stage:
                 return True
         return False
 
+    def get_state(self) -> tuple:
+        """The running pieces and rest positions, a copy (pieces are immutable)."""
+        return ([list(ps) for ps in self._pieces], list(self._rest))
+
+    def set_state(self, state: tuple) -> None:
+        """Restore a ``get_state`` copy."""
+        pieces, rest = state
+        self._pieces = [list(ps) for ps in pieces]
+        self._rest = list(rest)
+
     def stop_time(self) -> float:
         """Time (s) at which the last running piece of any axis ends; −inf when at rest."""
         return max((ps[-1].t0 + ps[-1].duration for ps in self._pieces if ps), default=-math.inf)

@@ -77,10 +77,9 @@ from micro_osc_sim.warmup import compile_all
 compile_all(verbose=False)
 from micro_osc_sim.scene.load import load_scene
 from micro_osc_sim.simulator import Simulator
-from micro_osc_sim.solver.reference import reference_run
 sim = Simulator(load_scene("paper_20v", ["model.air_film='pde'"])); sim.advance(0.0121 + 2e-6)
 sim = Simulator(load_scene("paper_20v")); sim.advance(0.0121)
-reference_run(sim, 0.0121 + 1e-6)
+sim.reference(0.0121 + 1e-6)
 print({"compile_s": time.perf_counter() - t0})
 """
 
@@ -146,7 +145,7 @@ def _time_scene(name: str, overrides: list[str], window: float | None) -> dict:
         sim.advance(t_end)
         w2 = time.perf_counter()
         row = {"free_sim_s": t_free, "free_wall_s": w1 - w0, "contact_sim_s": t_end - t_free,
-               "contact_wall_s": w2 - w1, "n_steps": int(sim.counts[0]),
+               "contact_wall_s": w2 - w1, "n_steps": int(sim.counters.steps),
                "n_modes": int(sim.model.beam.n_modes),
                "transitions": sum(1 for e in sim.events if e.kind == "interface"),
                "energy_residual": _finite(sim.energy_report()["residual"])}

@@ -297,7 +297,7 @@ def execute(case: Case) -> dict:
     rep = sim.energy_report()
     res["energy_residual"] = float(rep["residual"])
     res["energy_residual_abs"] = float(rep["residual_abs"])
-    res["steps"] = int(sim.counts[0])
+    res["steps"] = int(sim.counters.steps)
     res["transitions"] = sum(1 for e in sim.events if e.kind == "interface")
     res["wall_s"] = time.perf_counter() - w0
     rel, rtol = abs(res["energy_residual"]), float(scene.solver.rtol)

@@ -70,7 +70,6 @@ def reference(name: str, window: float, cache_dir: Path) -> dict:
     The cache file name carries a hash of the scene's full data, so a changed scene or default
     is recomputed. Returns {"t" (s), "y_laser" (m), "meta"}.
     """
-    from micro_osc_sim.solver.reference import reference_run
 
     scene = _scene(name)
     key = hashlib.sha1(json.dumps([scene.model_dump(mode="json"), window, REF_RTOL],
@@ -82,7 +81,7 @@ def reference(name: str, window: float, cache_dir: Path) -> dict:
                 "path": str(path)}
     sim = _prepared(name)
     w0 = time.perf_counter()
-    r = reference_run(sim, T_APPROACH + window, rtol=REF_RTOL, method="Radau")
+    r = sim.reference(T_APPROACH + window, rtol=REF_RTOL, method="Radau")
     meta = {"method": "Radau", "rtol": REF_RTOL, "wall_s": time.perf_counter() - w0,
             "nfev": r["nfev"], "n_transitions": len(r["events"]), "cached_from": None}
     cache_dir.mkdir(parents=True, exist_ok=True)
@@ -113,12 +112,11 @@ def _timed_run(name: str, method: str, value: float, window: float, ref: dict) -
     t_end = T_APPROACH + window
     out = {"detail": ""}
     if method in SCIPY_METHODS:
-        from micro_osc_sim.solver.reference import reference_run
 
         sim = _prepared(name)
         w0 = time.perf_counter()
         try:
-            r = reference_run(sim, t_end, rtol=value, method=method)
+            r = sim.reference(t_end, rtol=value, method=method)
         except SimulationError as e:
             return {"wall_s": time.perf_counter() - w0, "status": "failed", "error": None,
                     "detail": str(e)}
@@ -138,7 +136,7 @@ def _timed_run(name: str, method: str, value: float, window: float, ref: dict) -
         wall = time.perf_counter() - w0
         y, t = s.y_laser, s.t
         n_tr = sum(1 for e in sim.events if e.kind == "interface")
-        out["detail"] = f"{int(sim.counts[0])} steps, {n_tr} transitions"
+        out["detail"] = f"{int(sim.counters.steps)} steps, {n_tr} transitions"
     if len(t) != len(ref["t"]) or not np.allclose(t, ref["t"], rtol=0.0, atol=1e-12):
         return {"wall_s": wall, "status": "failed", "error": None,
                 "detail": f"sample times differ from the reference ({len(t)} vs {len(ref['t'])})"}
@@ -151,14 +149,13 @@ def _timed_run(name: str, method: str, value: float, window: float, ref: dict) -
 def warm_up(name: str) -> float:
     """Compile or load every kernel the runs use, in this process (s); the forked children
     inherit them, so no timed run pays for compilation or cache loading."""
-    from micro_osc_sim.solver.reference import reference_run
 
     w0 = time.perf_counter()
     t_end = T_APPROACH + 2e-5
     for ov in (["solver.method='adaptive'"], ["solver.method='fixed'", "solver.dt_fixed=1e-8"]):
         _prepared(name, ov).advance(t_end)
     for m in SCIPY_METHODS:
-        reference_run(_prepared(name), t_end, rtol=1e-6, method=m)
+        _prepared(name).reference(t_end, rtol=1e-6, method=m)
     return time.perf_counter() - w0
 
 

@@ -63,15 +63,14 @@ def approach_fields(t: float, target, max_speed: float, relative: bool) -> dict:
             "max_speed": float(max_speed), "relative": bool(relative)}
 
 
-def diagnostics_fields(t: float, wall: float, counts, commands_rejected: int,
+def diagnostics_fields(t: float, wall: float, counters, commands_rejected: int,
                        level: int = DIAG_OK, message: str = "running") -> dict:
     """DiagnosticArray at sim time t (s): real-time factor t/wall, solver counters."""
     rtf = t / wall if wall > 0 else math.inf
-    c = [int(v) for v in counts]
+    c = counters.as_dict()
     values = {"sim_time_s": f"{t:.9g}", "wall_time_s": f"{wall:.6g}",
-              "real_time_factor": f"{rtf:.6g}", "steps": str(c[0]),
-              "rejected_steps": str(c[1]), "newton_iterations": str(c[2]),
-              "events": str(c[3]), "failed_newton": str(c[4]),
+              "real_time_factor": f"{rtf:.6g}",
+              **{k: str(v) for k, v in c.items()},
               "commands_rejected": str(int(commands_rejected))}
     status = {"level": level, "name": DIAG_NAME, "message": message,
               "hardware_id": DIAG_HARDWARE_ID,

@@ -140,7 +140,7 @@ def simulate(scene, commands: list[tuple[float, object]], sink, duration: float 
                     n_rejected += 1
                     res.rejected.append(str(e))
                     msgs.append(("/diagnostics", diagnostics_fields(
-                        sim.t, time.perf_counter() - t0, sim.counts, n_rejected, DIAG_WARN,
+                        sim.t, time.perf_counter() - t0, sim.counters, n_rejected, DIAG_WARN,
                         f"rejected command: {e}"), to_ns(sim.t)))
             if sim.t >= T:
                 emit(msgs)
@@ -161,12 +161,12 @@ def simulate(scene, commands: list[tuple[float, object]], sink, duration: float 
                     reason = e.detail.get("reason", "")
                     res.rejected.append(reason)
                     msgs.append(("/diagnostics", diagnostics_fields(
-                        e.t, time.perf_counter() - t0, sim.counts, n_rejected, DIAG_WARN,
+                        e.t, time.perf_counter() - t0, sim.counters, n_rejected, DIAG_WARN,
                         f"rejected command: {reason}"), to_ns(e.t)))
             n_events = len(sim.events)
             wall = time.perf_counter() - t0
             if sim.t >= next_diag - 1e-12:
-                msgs.append(("/diagnostics", diagnostics_fields(sim.t, wall, sim.counts,
+                msgs.append(("/diagnostics", diagnostics_fields(sim.t, wall, sim.counters,
                                                                 n_rejected), to_ns(sim.t)))
                 next_diag = (math.floor(sim.t / DIAG_PERIOD + 1e-9) + 1) * DIAG_PERIOD
             emit(msgs)
@@ -183,7 +183,7 @@ def simulate(scene, commands: list[tuple[float, object]], sink, duration: float 
         level, text = DIAG_WARN, "interrupted"
     if res.error is not None:
         level, text = DIAG_ERROR, str(res.error)
-    tail.append(("/diagnostics", diagnostics_fields(sim.t, wall, sim.counts, n_rejected, level,
+    tail.append(("/diagnostics", diagnostics_fields(sim.t, wall, sim.counters, n_rejected, level,
                                                     text), to_ns(sim.t)))
     emit(tail)
     res.wall = wall

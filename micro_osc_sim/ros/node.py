@@ -361,10 +361,10 @@ class SimNode(Node):
         rt = convert.diagnostic_status(f"{name}: real-time", level, text, hw, {
             "sim_time_s": f"{b.t:.9f}", "requested_rtf": p.rtf,
             "achieved_rtf": f"{achieved:.4g}", "paused": not self.running})
-        c = b.sim.counts
+        c = b.sim.counters
         solver = convert.diagnostic_status(
             f"{name}: solver", err if b.stopped else ok, b.error or "healthy", hw,
-            {"steps": int(c[0]), "rejected_steps": int(c[1]), "newton_iterations": int(c[2]),
+            {"steps": c.steps, "rejected_steps": c.rejected, "newton_iterations": c.newton_iterations,
              "samples_published": b.samples_out})
         cmd = convert.diagnostic_status(
             f"{name}: commands", warn if self._rejected_since_diag else ok,

@@ -246,6 +246,24 @@ class DriveCommand(Strict):
     enabled: bool = True
 
 
+def field_limits(cls, name: str) -> dict[str, float]:
+    """The numeric bounds (``ge``, ``gt``, ``le``, ``lt``) a schema field declares: the one
+    source of a command's limits, used by the scene loader and by ``Simulator.validate``."""
+    out = {}
+    for meta in cls.model_fields[name].metadata:
+        for k in ("ge", "gt", "le", "lt"):
+            v = getattr(meta, k, None)
+            if v is not None:
+                out[k] = v
+    return out
+
+
+def field_unit(cls, name: str) -> str:
+    """The unit a schema field declares ('' if none)."""
+    extra = cls.model_fields[name].json_schema_extra or {}
+    return str(extra.get("unit", "")) if isinstance(extra, dict) else ""
+
+
 class ApproachCommand(Strict):
     """Move the stage: the same fields as the StageApproach message (omitted axes stay)."""
 

@@ -76,6 +76,16 @@ class LaserMeter:
         self._y_ref: float | None = None
         self._filt: float | None = None
 
+    def get_state(self) -> tuple:
+        """The meter's mutable state (noise generator, zero reference, filter), a copy."""
+        return (self._rng.bit_generator.state, self._y_ref, self._filt)
+
+    def set_state(self, state: tuple) -> None:
+        """Restore a ``get_state`` copy: later readings are bit-identical to the original's."""
+        rng_state, self._y_ref, self._filt = state
+        self._rng = np.random.default_rng(self.cfg.seed)
+        self._rng.bit_generator.state = rng_state
+
     def zero(self, y_l_now: float | None = None) -> None:
         """Latch the zero reference: at the current filtered reading, or at y_l_now (m)."""
         self._y_ref = self._filt if y_l_now is None else float(y_l_now)

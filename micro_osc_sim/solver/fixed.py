@@ -18,23 +18,50 @@ import numpy as np
 from numba import njit
 
 from micro_osc_sim.beam.propagate import advance_modes
-from micro_osc_sim.interfaces.states import CONTACT, P_AIR_FLYING, settle_state
-from micro_osc_sim.solver import trbdf2 as tb
-from micro_osc_sim.solver.forces import total_force
-
-K = tb  # the constants layout is shared with the default integrator
+from micro_osc_sim.interfaces.states import CONTACT, P_AIR_FLYING, contact_entry_speed, settle_state
+from micro_osc_sim.solver.equations import (
+    base_motion,
+    beam_y,
+    drive_moment,
+    endeffector_gap,
+    residual_lag_rates,
+    sphere_acceleration,
+    substrate_gap,
+    total_force,
+    write_event,
+    write_sample,
+)
+from micro_osc_sim.solver.layout import (
+    C_STEPS,
+    FB_F,
+    K_AIR_EO,
+    K_AY,
+    K_C,
+    K_FILMS_EO,
+    K_FILMS_OS,
+    K_KV,
+    K_OM,
+    K_PH,
+    K_R0,
+    K_UNDER,
+    K_YS,
+    STATUS_DONE,
+    STATUS_FAIL,
+    STATUS_FULL,
+)
 
 
 @njit(cache=True)
-def fixed_segment(t, t_end, dt, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, resc, phil, resl,
+def fixed_segment(t, t_end, dt, q, qd, z, sph, ist, fb, om_n, b, gam, phic, resc, phil, resl,
                   hr, hi, cst, p_eo, p_os, air, k_next, dt_sample, samples, n_samp_cap, events,
                   n_ev_cap, counts):
     """Advance from t to t_end (s) in steps of dt (the last one shortened); same I/O as
     ``trbdf2.coupled_segment`` (no energy accumulation). Returns
     (status, t, n_samples, n_events, k_next); status FAIL when the state stops being finite."""
-    r0 = cst[K.K_R0]
-    m = cst[K.K_MO]
-    under = cst[K.K_UNDER] > 0.5
+    r0 = cst[K_R0]
+    y_s = cst[K_YS]
+    under = cst[K_UNDER] > 0.5
+    kv, om, ph = cst[K_KV], cst[K_OM], cst[K_PH]
     zd = np.empty(3)
     y, v = sph[0], sph[1]
     s_eo, s_os = int(ist[0]), int(ist[1])
@@ -45,23 +72,23 @@ def fixed_segment(t, t_end, dt, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, r
         if n_s + dt / dt_sample + 2 >= n_samp_cap or n_e >= n_ev_cap - 2:
             sph[0], sph[1] = y, v
             ist[0], ist[1], ist[2], ist[3] = s_eo, s_os, vi_eo, vi_os
-            return tb.STATUS_FULL, t, n_s, n_e, k_next
+            return STATUS_FULL, t, n_s, n_e, k_next
         h = min(dt, t_end - t)
-        uy, uyd = tb._stage_y(cst, t)
-        kv, om, ph = cst[K.K_KV], cst[K.K_OM], cst[K.K_PH]
-        tb._zdot(z, cst[K.K_C], kv * math.sin(om * t + ph), kv * om * math.cos(om * t + ph),
-                 fprev[0], 0.0, cst[K.K_AY], zd)
-        yb = uy + tb._dot(phic, q) + tb._dot(resc, z)
-        ybd = uyd + tb._dot(phic, qd) + tb._dot(resc, zd)
+        uy, uyd = base_motion(cst, t)
+        mp, mpd = drive_moment(cst, t)
+        residual_lag_rates(z, cst[K_C], mp, mpd, fb[FB_F], 0.0, cst[K_AY], zd)
+        yb = beam_y(uy, phic, q, resc, z)
+        ybd = beam_y(uyd, phic, qd, resc, zd)
         f_eo = 0.0
         if under:
-            f_eo, _, _ = total_force(s_eo, y - r0 - yb, v - ybd, vi_eo, p_eo, cst[K.K_FILMS_EO],
-                                     cst[K.K_AIR_EO] > 0.5, air[0], air[1], air[2], air[3])
-        f_os, _, _ = total_force(s_os, cst[K.K_YS] - r0 - y, -v, vi_os, p_os,
-                                 cst[K.K_FILMS_OS], p_os[P_AIR_FLYING] > 0.5, air[0], air[1],
+            f_eo, _, _ = total_force(s_eo, endeffector_gap(y, r0, yb), v - ybd, vi_eo, p_eo,
+                                     cst[K_FILMS_EO], cst[K_AIR_EO] > 0.5, air[0], air[1],
+                                     air[2], air[3])
+        f_os, _, _ = total_force(s_os, substrate_gap(y_s, r0, y), -v, vi_os, p_os,
+                                 cst[K_FILMS_OS], p_os[P_AIR_FLYING] > 0.5, air[0], air[1],
                                  air[2], air[3])
-        fprev[0] = f_eo
-        a = (-f_eo + f_os) / m + cst[K.K_GRAV]
+        fb[FB_F] = f_eo
+        a = sphere_acceleration(f_eo, f_os, cst)
         # Samples inside the step: beam exact under the held force, sphere linear.
         t1 = t + h
         while k_next * dt_sample <= t1 and n_s < n_samp_cap:
@@ -70,58 +97,43 @@ def fixed_segment(t, t_end, dt, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, r
             qds = qd.copy()
             zs = z.copy()
             if ts > t:
-                advance_modes(qs, qds, zs, t, ts - t, om_n, cst[K.K_C], b, gam, phic, hr, hi,
-                              kv, om, ph, f_eo, 0.0, cst[K.K_AY])
-            uys, _ = tb._stage_y(cst, ts)
-            row = samples[n_s]
-            row[tb.S_T] = ts
-            row[tb.S_YL] = uys + tb._dot(phil, qs) + tb._dot(resl, zs)
-            row[tb.S_YB] = uys + tb._dot(phic, qs) + tb._dot(resc, zs)
+                advance_modes(qs, qds, zs, t, ts - t, om_n, cst[K_C], b, gam, phic, hr, hi,
+                              kv, om, ph, f_eo, 0.0, cst[K_AY])
+            uys, _ = base_motion(cst, ts)
             tau = ts - t
-            row[tb.S_VO] = v + a * tau
-            row[tb.S_YO] = y + row[tb.S_VO] * tau
-            row[tb.S_GEO] = row[tb.S_YO] - r0 - row[tb.S_YB]
-            row[tb.S_GOS] = cst[K.K_YS] - r0 - row[tb.S_YO]
-            row[tb.S_FEO] = f_eo
-            row[tb.S_FOS] = f_os
-            row[tb.S_SEO] = s_eo
-            row[tb.S_SOS] = s_os
+            v_s = v + a * tau
+            write_sample(samples[n_s], ts, beam_y(uys, phil, qs, resl, zs),
+                         beam_y(uys, phic, qs, resc, zs), y + v_s * tau, v_s, f_eo, f_os, s_eo,
+                         s_os, r0, y_s)
             n_s += 1
             k_next += 1
-        advance_modes(q, qd, z, t, h, om_n, cst[K.K_C], b, gam, phic, hr, hi, kv, om, ph,
-                      f_eo, 0.0, cst[K.K_AY])
+        advance_modes(q, qd, z, t, h, om_n, cst[K_C], b, gam, phic, hr, hi, kv, om, ph,
+                      f_eo, 0.0, cst[K_AY])
         v = v + a * h
         y = y + v * h
         t = t1
-        counts[tb.C_STEPS] += 1
+        counts[C_STEPS] += 1
         if not (math.isfinite(y) and math.isfinite(v) and abs(y) < 1.0):
             sph[0], sph[1] = y, v
-            return tb.STATUS_FAIL, t, n_s, n_e, k_next
+            return STATUS_FAIL, t, n_s, n_e, k_next
         # States at the step end (no event location: the paper samples them).
-        uy1, uyd1 = tb._stage_y(cst, t)
-        yb1 = uy1 + tb._dot(phic, q) + tb._dot(resc, z)
-        tb._zdot(z, cst[K.K_C], kv * math.sin(om * t + ph), kv * om * math.cos(om * t + ph),
-                 f_eo, 0.0, cst[K.K_AY], zd)
-        ybd1 = uyd1 + tb._dot(phic, qd) + tb._dot(resc, zd)
+        uy1, uyd1 = base_motion(cst, t)
+        mp1, mpd1 = drive_moment(cst, t)
+        residual_lag_rates(z, cst[K_C], mp1, mpd1, f_eo, 0.0, cst[K_AY], zd)
         if under:
-            g1 = y - r0 - yb1
+            g1 = endeffector_gap(y, r0, beam_y(uy1, phic, q, resc, z))
             new = settle_state(s_eo, g1, p_eo)
             if new != s_eo:
                 if new == CONTACT:
-                    vi_eo = -(v - ybd1)
-                row = events[n_e]
-                row[0], row[1], row[2], row[3], row[4] = t, 0, s_eo, new, vi_eo
-                n_e += 1
+                    vi_eo = contact_entry_speed(v - beam_y(uyd1, phic, qd, resc, zd))
+                n_e = write_event(events, n_e, t, 0, s_eo, new, vi_eo)
                 s_eo = new
-        g1 = cst[K.K_YS] - r0 - y
-        new = settle_state(s_os, g1, p_os)
+        new = settle_state(s_os, substrate_gap(y_s, r0, y), p_os)
         if new != s_os:
             if new == CONTACT:
-                vi_os = v
-            row = events[n_e]
-            row[0], row[1], row[2], row[3], row[4] = t, 1, s_os, new, vi_os
-            n_e += 1
+                vi_os = contact_entry_speed(-v)
+            n_e = write_event(events, n_e, t, 1, s_os, new, vi_os)
             s_os = new
     sph[0], sph[1] = y, v
     ist[0], ist[1], ist[2], ist[3] = s_eo, s_os, vi_eo, vi_os
-    return tb.STATUS_DONE, t, n_s, n_e, k_next
+    return STATUS_DONE, t, n_s, n_e, k_next

@@ -1,7 +1,7 @@
 """The compiled Model: a validated Scene turned into the numbers the kernels run on.
 
 Following MuJoCo's split, the Model is built once per scene and never changes during a run
-(rebuilding it is the only way parameters change); the mutable State lives in the Simulator.
+(rebuilding it is the only way parameters change); the mutable state is ``solver.state.SimState``.
 """
 
 from __future__ import annotations
@@ -13,11 +13,13 @@ import numpy as np
 
 from micro_osc_sim.beam.modal import BeamProperties, ModalBeam, build_modal_beam, calibrate_k_mv
 from micro_osc_sim.beam.propagate import drive_response
+from micro_osc_sim.interfaces.air_film_pde import film_grid, paper_grid
 from micro_osc_sim.interfaces.air_film_qs import AirQSTable, build_air_qs_table
 from micro_osc_sim.interfaces.flow_factor import qp_table
-from micro_osc_sim.interfaces.states import interface_params
-from micro_osc_sim.scene.schema import Scene
+from micro_osc_sim.interfaces.states import P_R0, interface_params
+from micro_osc_sim.scene.schema import DriveCommand, Scene, field_limits
 from micro_osc_sim.sensors.laser import LaserConfig
+from micro_osc_sim.solver.layout import N_PP, PP_HLO, PP_LAM, PP_MU, PP_PA, PP_R0
 
 
 def beam_properties(scene: Scene) -> BeamProperties:
@@ -56,11 +58,45 @@ def interface_values(scene: Scene) -> dict:
 
 
 @dataclass(frozen=True)
+class SolverOptions:
+    """How the coupled system is integrated (scene ``solver``): part of the Model.
+
+    method: "adaptive" (TR-BDF2, ``solver.trbdf2``), "fixed" (the paper's step,
+    ``solver.fixed``) or "reference" (SciPy, ``solver.reference``); rtol (–), atol (m);
+    dt_fixed, dt_max (s); energy_balance: integrate the energy balance; air_force_fraction (–):
+    skip the sphere under a hovering end-effector while the air force stays below this
+    fraction of the force holding it (0: never skip); h_min (s): the smallest step.
+    """
+
+    method: str
+    rtol: float
+    atol: float
+    dt_fixed: float
+    dt_max: float
+    energy_balance: bool
+    air_force_fraction: float
+    h_min: float = 1e-13
+
+
+@dataclass(frozen=True)
+class AirPDE:
+    """The air-film PDE's grid r (m, radial nodes) and parameters (``solver.layout`` PP_*)."""
+
+    r: np.ndarray
+    params: np.ndarray
+    qs_error: float  # quasi-static error accepted above the PDE's gap limit (–; 0 = PDE always)
+
+
+@dataclass(frozen=True)
 class Model:
-    """Immutable numbers of one scene.
+    """Immutable numbers of one scene: everything that does not change while running.
 
     beam: the modal beam; k_mv: piezo moment per volt (N·m/V), given or calibrated;
-    laser: instrument config; sphere_x/laser_x: lab-frame x of sphere and laser spot (m).
+    laser: instrument config; sphere_x/laser_x: lab-frame x of sphere and laser spot (m);
+    p_eo/p_os: interface parameter arrays (``interfaces.states`` P_*); air: quasi-static air
+    table; air_pde: the PDE grid; solver: integration options. Each derived number is stored
+    once (r0 in p_eo/p_os/air_pde is checked equal to ``r0`` at build). ``scene`` is kept as
+    provenance (bag metadata); nothing reads it at run time.
     """
 
     scene: Scene
@@ -76,38 +112,36 @@ class Model:
     air_code: int
     qp_log_d: np.ndarray
     qp: np.ndarray
-
-    @property
-    def r0(self) -> float:
-        """Sphere radius, m."""
-        return self.scene.sphere.radius
-
-    @property
-    def m_o(self) -> float:
-        """Sphere mass, kg."""
-        return self.scene.sphere.mass
-
-    @property
-    def y_s(self) -> float:
-        """Substrate top, m."""
-        return self.scene.y_s
-
-    @property
-    def films_eo(self) -> float:
-        """h_le + h_lo, m."""
-        return self.scene.endeffector.film + self.scene.sphere.film
-
-    @property
-    def films_os(self) -> float:
-        """h_lo + h_ls, m."""
-        return self.scene.sphere.film + self.scene.substrate.film
+    solver: SolverOptions
+    air_pde: AirPDE
+    sphere_present: bool
+    r0: float            # sphere radius, m
+    m_o: float           # sphere mass, kg
+    y_s: float           # substrate top, m
+    sphere_z: float      # sphere centre z, m
+    beam_width: float    # m
+    films_eo: float      # h_le + h_lo, m
+    films_os: float      # h_lo + h_ls, m
+    initial_impact_speed: float  # v_imp of the substrate contact at t = 0, m/s
+    error_length: float  # length scale of the error norm (the calibration amplitude), m
+    max_amplitude: float  # amplifier limit, V
+    max_frequency: float  # function generator limit, Hz
+    duration: float      # the scene's run length, s
+    steady_start: bool   # the beam starts on its steady forced oscillation
+    initial_drive: tuple  # (amplitude V, frequency Hz, phase rad, enabled) at t = 0
+    commands: tuple      # the scene's script: ((t s, DriveCommand | ApproachCommand | None), …);
+    #                      None = zero the laser
+    stage_start: tuple   # stage position at t = 0 (m)
+    stage_max_acceleration: float  # m/s²
+    travel_min: tuple    # m
+    travel_max: tuple    # m
 
     def under_beam(self, stage_pos) -> bool:
         """Whether the sphere lies under the beam's footprint (0 < x_c <= l, |Δz| <= w/2)."""
         x_c = self.sphere_x - stage_pos[0]
-        dz = self.scene.sphere.z - stage_pos[2]
-        return (self.scene.sphere.present and 0.0 < x_c <= self.beam.length
-                and abs(dz) <= 0.5 * self.scene.beam.width)
+        dz = self.sphere_z - stage_pos[2]
+        return (self.sphere_present and 0.0 < x_c <= self.beam.length
+                and abs(dz) <= 0.5 * self.beam_width)
 
     def drive_arrays(self, frequency_hz: float) -> tuple[np.ndarray, np.ndarray]:
         """(Re H_n, Im H_n) of every retained mode at drive frequency f (Hz)."""
@@ -119,8 +153,28 @@ class Model:
         return hr, hi
 
 
+# Largest function-generator frequency a drive command may ask for (Hz): the schema's bound.
+MAX_DRIVE_FREQUENCY = field_limits(DriveCommand, "frequency")["le"]
+
+
+def _air_pde(scene: Scene) -> AirPDE:
+    """Grid and parameters of the air-film PDE (a 3-node stand-in when the PDE is off)."""
+    sc = scene
+    if sc.model.air_film != "pde":
+        r = np.linspace(0.0, 1.0, 3)
+    elif sc.model.air_grid == "paper":
+        r = paper_grid(sc.sphere.radius, sc.model.air_nodes)
+    else:
+        # Resolves films down to 10 nm air gap (finer gaps are still covered, coarser).
+        r = film_grid(sc.sphere.radius, sc.sphere.film, 1e-8, n=sc.model.air_nodes)
+    par = np.empty(N_PP)
+    par[PP_R0], par[PP_HLO], par[PP_MU] = sc.sphere.radius, sc.sphere.film, sc.fluid.air_viscosity
+    par[PP_PA], par[PP_LAM] = sc.fluid.ambient_pressure, sc.fluid.mean_free_path
+    return AirPDE(r, par, sc.model.air_pde_qs_error)
+
+
 def build_model(scene: Scene) -> Model:
-    """Compile a scene (FEM, modes, calibration) into a Model."""
+    """Compile a scene (FEM, modes, calibration, interface and solver parameters) into a Model."""
     m = scene.model
     beam = build_modal_beam(beam_properties(scene), n_elements=m.n_elements, n_modes=m.n_modes,
                             mode_cutoff=m.mode_cutoff, residual=m.residual_flexibility)
@@ -144,5 +198,24 @@ def build_model(scene: Scene) -> Model:
         f = scene.fluid
         air = build_air_qs_table(scene.sphere.radius, scene.sphere.film, f.air_viscosity,
                                  f.mean_free_path, log_d, qp)
+    s = scene.solver
+    solver = SolverOptions(s.method, s.rtol, s.atol, s.dt_fixed, s.dt_max, s.energy_balance,
+                           s.air_force_fraction)
+    sph = scene.sphere
+    r0 = sph.radius
+    air_pde = _air_pde(scene)
+    for name, v in (("p_eo[P_R0]", p_eo[P_R0]), ("p_os[P_R0]", p_os[P_R0]),
+                    ("air_pde.params[PP_R0]", air_pde.params[PP_R0])):
+        if v != r0:  # one radius, stored once: a copy that disagrees is a build bug
+            raise AssertionError(f"model: {name} = {v!r} m differs from r0 = {r0!r} m")
     return Model(scene, beam, k_mv, calibrated, laser, scene.sphere_x, scene.laser_x,
-                 p_eo, p_os, air, AIR_CODES[m.air_film], log_d, qp)
+                 p_eo, p_os, air, AIR_CODES[m.air_film], log_d, qp, solver, air_pde,
+                 bool(sph.present), r0, sph.mass, scene.y_s, sph.z, scene.beam.width,
+                 scene.endeffector.film + sph.film, sph.film + scene.substrate.film,
+                 sph.initial_impact_speed, p.calibration_amplitude, scene.drive.max_amplitude,
+                 MAX_DRIVE_FREQUENCY, scene.duration, scene.beam.initial_state == "steady",
+                 (scene.drive.amplitude, scene.drive.frequency, scene.drive.phase,
+                  scene.drive.enabled),
+                 tuple((c.t, c.drive or c.approach) for c in scene.commands),
+                 tuple(scene.stage.position), scene.stage.max_acceleration,
+                 tuple(scene.stage.travel_min), tuple(scene.stage.travel_max))

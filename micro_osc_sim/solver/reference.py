@@ -40,8 +40,9 @@ from micro_osc_sim.interfaces.states import (
     opening_event,
     settle_state,
 )
-from micro_osc_sim.simulator import SimState, last_sample_index
+from micro_osc_sim.samples import last_sample_index
 from micro_osc_sim.solver.model import AIR_OFF, AIR_PDE, AIR_QS, G_GRAVITY
+from micro_osc_sim.solver.state import CoupledState, SegmentInputs
 
 # Position scale (m) behind the default absolute tolerances: the free amplitude (0.2 µm) order.
 POSITION_SCALE = 1e-7
@@ -235,44 +236,30 @@ def _states_str(s_eo: int, s_os: int) -> str:
     return f"eo={STATE_NAMES[s_eo]}, os={STATE_NAMES[s_os]}"
 
 
-def _stage_y_pieces(sim, t0: float, t_end: float) -> list[float]:
-    """Check the stage (x, z at rest) and commands; return the y breakpoints in (t0, t_end) (s)."""
-    for tc, _, action in getattr(sim, "_pending", []):
-        if tc <= t_end:
-            raise ValueError(f"reference_run: a command ({type(action).__name__}) is due at "
-                             f"t = {tc!r} s, inside [sim.t = {t0!r}, t_end = {t_end!r}] s; "
-                             f"advance the Simulator past it first")
-    stage = sim.stage
-    for k, name in ((0, "x"), (2, "z")):
-        ps = stage._pieces[k]
-        if ps and t0 < ps[-1].t0 + ps[-1].duration:
-            raise ValueError(f"reference_run: the stage is moving in {name} at t = {t0!r} s "
-                             f"(until {ps[-1].t0 + ps[-1].duration!r} s); only y motion is "
-                             f"supported")
-    return list(stage.breakpoints(t0, t_end))
-
-
-def _default_scales(sim, model, n: int) -> np.ndarray:
+def _default_scales(model, inputs: SegmentInputs, n: int) -> np.ndarray:
     """Characteristic magnitude of each state component (SI) for tolerances and FD steps."""
     beam = model.beam
-    geo = sim.geometry
-    kv, om_d, _ = sim.drive_params
-    om_ref = om_d if om_d > 0.0 else float(beam.omega[0])
-    phi_max = np.maximum.reduce([np.abs(beam.phi(beam.length)), np.abs(geo["phi_c"]),
-                                 np.abs(geo["phi_l"])])
+    om_ref = inputs.omega if inputs.omega > 0.0 else float(beam.omega[0])
+    phi_max = np.maximum.reduce([np.abs(beam.phi(beam.length)), np.abs(inputs.phi_c),
+                                 np.abs(inputs.phi_l)])
     q_s = POSITION_SCALE / np.maximum(phi_max, 1e-300)
-    r_max = np.maximum(np.abs(geo["res_c"]), np.abs(geo["res_l"]))
+    r_max = np.maximum(np.abs(inputs.res_c), np.abs(inputs.res_l))
     z_s = np.where(r_max > 0.0, POSITION_SCALE / np.where(r_max > 0.0, r_max, 1.0), 1.0)
     return np.concatenate([q_s, q_s * om_ref, z_s,
                            [POSITION_SCALE, POSITION_SCALE * om_ref]])
 
 
-def reference_run(sim, t_end: float, sample_dt: float | None = None, rtol: float = 1e-10,
-                  atol=None, method: str = "Radau", *, max_step: float = np.inf,
+def reference_run(model, st: CoupledState, inputs: SegmentInputs, t_end: float,
+                  sample_dt: float | None = None, rtol: float = 1e-10, atol=None,
+                  method: str = "Radau", *, max_step: float = np.inf,
                   max_events: int = 100000) -> dict:
-    """Reference solution from the simulator's current state to t_end (s); ``sim`` is not modified.
+    """Reference solution of ``model`` from state ``st`` to t_end (s) under ``inputs``.
 
-    sample_dt (s): output grid k·sample_dt, k from the first sample after sim.t to the last
+    inputs (``solver.state.SegmentInputs``, e.g. ``Simulator.segment_inputs``): the drive,
+    the mode shapes at x_c and x_L and the stage's y track, constant over (st.t, t_end]; the
+    caller has checked that no command falls due there and the stage does not move in x or z.
+
+    sample_dt (s): output grid k·sample_dt, k from the first sample after st.t to the last
     ≤ t_end (default: the laser sample period). rtol: relative tolerance. atol: None (default:
     rtol × the state scales of ``_default_scales``, i.e. rtol·1e-7 m on positions), a scalar
     absolute POSITION tolerance (m; the other components get the same fraction of their
@@ -284,38 +271,33 @@ def reference_run(sim, t_end: float, sample_dt: float | None = None, rtol: float
     (N, on the upper body, +y); and events: list of (t, "eo"/"os", old_state, new_state);
     impacts: list of (t, interface, v_imp m/s) at CONTACT entries; nfev, njev (solve_ivp's
     counts; each Jacobian costs len(X)+1 compiled RHS evaluations more), n_segments, wall_s
-    (s, integration and sampling), final (SimState at t_end).
+    (s, integration and sampling), final (CoupledState at t_end).
 
-    Raises ValueError if a command is due in (sim.t, t_end], if the stage moves in x or z, if
-    the eo air film is the PDE, or if C = 0 with the residual correction on; SimulationError
-    if solve_ivp fails or the event loop does not advance.
+    Raises ValueError if the eo air film is the PDE, or if C = 0 with the residual correction
+    on; SimulationError if solve_ivp fails or the event loop does not advance.
     """
     wall0 = time.perf_counter()
-    model = sim.model
-    st: SimState = sim.snapshot()
     t0 = float(st.t)
     t_end = float(t_end)
     if not (math.isfinite(t_end) and t_end >= t0):
         raise ValueError(f"reference_run: t_end = {t_end!r} s must be finite and >= "
-                         f"sim.t = {t0!r} s")
-    y_breaks = _stage_y_pieces(sim, t0, t_end)
+                         f"the state's t = {t0!r} s")
+    y_breaks = [tb for tb, _, _, _ in inputs.stage_y if t0 < tb < t_end]
     if model.air_code == AIR_PDE:
         raise ValueError("reference_run: model.air_film = 'pde' is not supported (the reference "
                          "solves the quasi-static air film only); use 'quasi_static' or 'off'")
     beam = model.beam
     n = beam.n_modes
-    geo = sim.geometry
     c = float(beam.damping_c)
-    res_c = np.ascontiguousarray(geo["res_c"], dtype=float)
-    res_l = np.ascontiguousarray(geo["res_l"], dtype=float)
-    phi_l = np.ascontiguousarray(geo["phi_l"], dtype=float)
+    res_c = np.ascontiguousarray(inputs.res_c, dtype=float)
+    res_l = np.ascontiguousarray(inputs.res_l, dtype=float)
+    phi_l = np.ascontiguousarray(inputs.phi_l, dtype=float)
     if c <= 0.0 and (np.any(res_c != 0.0) or np.any(res_l != 0.0)):
         raise ValueError("reference_run: beam.damping_c = 0 with residual_flexibility on makes z "
                          "algebraic; the reference needs C > 0 or the residual correction off")
-    kv, om_d, ph = sim.drive_params
-    sphere = bool(model.scene.sphere.present) and math.isfinite(st.y_o)
-    pos0, _, _ = sim.stage.state(t0)
-    eo_on = sphere and model.under_beam(pos0)
+    kv, om_d, ph = inputs.kv, inputs.omega, inputs.phase
+    sphere = model.sphere_present and math.isfinite(st.y_o)
+    eo_on = sphere and inputs.under_beam
     y_ref = float(st.y_o) if sphere else 0.0
 
     cst = np.zeros(N_CST)
@@ -343,13 +325,13 @@ def reference_run(sim, t_end: float, sample_dt: float | None = None, rtol: float
         ln_g = np.zeros(2)
         slope = np.zeros(2)
     modal = np.ascontiguousarray(np.vstack([beam.omega, beam.piezo_coupling,
-                                            beam.base_coupling, geo["phi_c"]]), dtype=float)
+                                            beam.base_coupling, inputs.phi_c]), dtype=float)
     p_eo = np.ascontiguousarray(model.p_eo, dtype=float)
     p_os = np.ascontiguousarray(model.p_os, dtype=float)
 
     x = np.concatenate([st.q, st.qd, st.z, [0.0, st.v_o if sphere else 0.0]]).astype(float)
     m = x.shape[0]
-    scale = _default_scales(sim, model, n)
+    scale = _default_scales(model, inputs, n)
     if atol is None:
         atol_v = rtol * scale
     elif np.ndim(atol) == 0:
@@ -378,7 +360,7 @@ def reference_run(sim, t_end: float, sample_dt: float | None = None, rtol: float
         ev.direction = -1
         events.append(ev)
 
-    dt = float(sample_dt) if sample_dt is not None else float(sim.laser.sample_period)
+    dt = float(sample_dt) if sample_dt is not None else 1.0 / model.laser.sample_rate
     k0 = last_sample_index(t0, dt) + 1
     k1 = last_sample_index(t_end, dt)
     ts = np.arange(k0, k1 + 1) * dt if k1 >= k0 else np.empty(0)
@@ -388,8 +370,14 @@ def reference_run(sim, t_end: float, sample_dt: float | None = None, rtol: float
     s_samples = np.empty((2, ns), dtype=np.int64)
 
     def set_stage_poly(t):
-        pos, vel, acc = sim.stage.state(t)
-        cst[C_T0], cst[C_UY], cst[C_VY], cst[C_AY] = t, pos[1], vel[1], acc[1]
+        # The y piece in force at t: the last one starting at or before it.
+        t_p, u, v, a = inputs.stage_y[0]
+        for piece in inputs.stage_y:
+            if piece[0] <= t:
+                t_p, u, v, a = piece
+        tau = t - t_p
+        cst[C_T0], cst[C_UY], cst[C_VY], cst[C_AY] = t, u + v * tau + 0.5 * a * tau * tau, \
+            v + a * tau, a
 
     ev_log: list[tuple[float, str, int, int]] = []
     impacts: list[tuple[float, str, float]] = []
@@ -485,7 +473,7 @@ def reference_run(sim, t_end: float, sample_dt: float | None = None, rtol: float
     if i_s < ns:  # only when t_end was reached exactly at a restart boundary
         raise SimulationError(t, _states_str(int(dyn[0]), int(dyn[1])), "samples not filled",
                               f"{ns - i_s} samples after t = {t!r} s")
-    final = SimState(t_end, x[:n].copy(), x[n:2 * n].copy(), x[2 * n:2 * n + 3].copy(),
+    final = CoupledState(t_end, x[:n].copy(), x[n:2 * n].copy(), x[2 * n:2 * n + 3].copy(),
                      y_ref + x[2 * n + 3] if sphere else math.nan, x[2 * n + 4] if sphere else 0.0,
                      int(dyn[D_SEO]), int(dyn[D_SOS]), float(dyn[D_VIMP_EO]),
                      float(dyn[D_VIMP_OS]))
@@ -510,17 +498,3 @@ def reference_run(sim, t_end: float, sample_dt: float | None = None, rtol: float
         "wall_s": time.perf_counter() - wall0,
         "final": final,
     }
-
-
-def normalised_rms_error(d, d_ref) -> float:
-    """RMS(d − d_ref) / RMS(d_ref − mean(d_ref)): the project's laser-signal error (–).
-
-    d, d_ref: signals on the same samples (any one unit, e.g. m).
-    """
-    d = np.asarray(d, dtype=float)
-    d_ref = np.asarray(d_ref, dtype=float)
-    if d.shape != d_ref.shape:
-        raise ValueError(f"normalised_rms_error: shapes differ {d.shape} vs {d_ref.shape}")
-    num = math.sqrt(float(np.mean((d - d_ref) ** 2)))
-    den = math.sqrt(float(np.mean((d_ref - np.mean(d_ref)) ** 2)))
-    return num / den if den > 0.0 else (0.0 if num == 0.0 else math.inf)

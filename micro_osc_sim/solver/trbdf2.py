@@ -48,86 +48,76 @@ from micro_osc_sim.interfaces.states import (
     P_GENTER,
     P_HRUPT,
     closing_event,
+    contact_entry_speed,
     opening_event,
     settle_state,
 )
-from micro_osc_sim.solver.forces import potential, total_force
-
-GAMMA = 2.0 - math.sqrt(2.0)
-D_COEF = GAMMA / 2.0
-C1 = 1.0 / (GAMMA * (2.0 - GAMMA))
-C2 = (1.0 - GAMMA) ** 2 / (GAMMA * (2.0 - GAMMA))
-# Weights of TR-BDF2 (a) and of the 3rd-order quadrature on nodes 0, γ, 1 (b); e = b − a.
-_A12 = 1.0 / (2.0 * (2.0 - GAMMA))
-_B2 = 1.0 / (6.0 * GAMMA * (1.0 - GAMMA))
-_B3 = 0.5 - 1.0 / (6.0 * (1.0 - GAMMA))
-_B1 = 1.0 - _B2 - _B3
-E1, E2, E3 = _B1 - _A12, _B2 - _A12, _B3 - D_COEF
-
-# Indices of the constants array `cst`.
-K_KV, K_OM, K_PH, K_MO, K_R0, K_YS, K_GRAV, K_UNDER, K_AIR_EO, K_FILMS_EO, K_FILMS_OS = range(11)
-K_RTOL, K_ATOL, K_L, K_V, K_HMAX, K_TREF, K_UY0, K_VY0, K_AY, K_C, K_HMIN = range(11, 22)
-# Air-film PDE: on/off, and the correction F_pde − F_qs held over a step (N).
-K_PDE, K_DFAIR, K_PDE_HMAX = 22, 23, 24
-# Accepted steps after which a call returns (STATUS_FULL), so the caller can check progress.
-K_MAXSTEPS = 25
-# 1: integrate the energy balance (a diagnostic: ~25 % of a contact step), 0: skip it.
-K_ENERGY = 26
-N_CST = 27
-# Layout of the PDE parameter array: r0, h_lo (m), mu_air (Pa·s), p_a (Pa), lambda (m).
-PP_R0, PP_HLO, PP_MU, PP_PA, PP_LAM = range(5)
-
-# Energy accumulators (J).
-E_PIEZO, E_STAGE, E_STRUCT, E_RES = 0, 1, 2, 3
-E_EO = 4  # + state: dissipation in the eo interface while FLYING (air) / DIVING / CONTACT
-E_OS = 7  # + state
-E_TRANSITION = 10  # energy released at state transitions (V_before − V_after)
-N_ENERGY = 11
-
-# Counters; C_BY_STATE + 3 s_eo + s_os counts the accepted steps in each pair of states.
-C_STEPS, C_REJECT, C_NEWTON, C_EVENTS, C_FAIL_NEWTON, C_BY_STATE = 0, 1, 2, 3, 4, 5
-N_COUNT = 14
-
-# Sample columns.
-S_T, S_YL, S_YB, S_YO, S_VO, S_GEO, S_GOS, S_FEO, S_FOS, S_SEO, S_SOS = range(11)
-N_SCOL = 11
-
-STATUS_DONE, STATUS_FULL, STATUS_FAIL = 0, 1, 2
+from micro_osc_sim.solver.energy import accumulate_energy
+from micro_osc_sim.solver.equations import (
+    base_motion,
+    beam_force,
+    beam_y,
+    dot,
+    drive_moment,
+    endeffector_gap,
+    potential,
+    residual_lag_rates,
+    sphere_acceleration,
+    substrate_gap,
+    total_force,
+    write_event,
+    write_sample,
+)
+from micro_osc_sim.solver.layout import (
+    C_BY_STATE,
+    C_EVENTS,
+    C_FAIL_NEWTON,
+    C_NEWTON,
+    C_REJECT,
+    C_STEPS,
+    E_TRANSITION,
+    FB_DFAIR,
+    FB_F,
+    K_AIR_EO,
+    K_ATOL,
+    K_AY,
+    K_C,
+    K_ENERGY,
+    K_FILMS_EO,
+    K_FILMS_OS,
+    K_HMAX,
+    K_HMIN,
+    K_KV,
+    K_L,
+    K_MAXSTEPS,
+    K_MO,
+    K_OM,
+    K_PDE,
+    K_PDE_HMAX,
+    K_PH,
+    K_R0,
+    K_RTOL,
+    K_UNDER,
+    K_V,
+    K_YS,
+    PP_HLO,
+    PP_LAM,
+    PP_MU,
+    PP_PA,
+    PP_R0,
+    STATUS_DONE,
+    STATUS_FAIL,
+    STATUS_FULL,
+)
+from micro_osc_sim.solver.tableau import C1, C2, D_COEF, E1, E2, E3, GAMMA
 
 # Newton stops when its update is below this fraction of the error-norm scales (for F: when
 # the update's effect on the position over the stage, ΔF·(d h)²/m_o, is): well under the
 # local error the step is accepted with (the usual practice is 1e-2..1e-1 of the tolerance).
 NEWTON_TOL = 1e-2
+# Relative tolerance of the scalar F_b loop at an instant (``consistent_force``).
+BEAM_FORCE_TOL = 1e-13
 
-
-
-@njit(cache=True, inline="always")
-def _stage_y(cst, t):
-    """(u_y, u̇_y) of the stage at time t (constant acceleration within a segment)."""
-    tau = t - cst[K_TREF]
-    return (cst[K_UY0] + cst[K_VY0] * tau + 0.5 * cst[K_AY] * tau * tau,
-            cst[K_VY0] + cst[K_AY] * tau)
-
-
-@njit(cache=True, inline="always")
-def _zdot(z, c, mp, mpdot, f_end, f_slope, a_u, out):
-    """Residual-lag rates at a node: (forcing − z)/C, or the forcing's rate when C = 0."""
-    if c > 0.0:
-        out[0] = (mp - z[0]) / c
-        out[1] = (f_end - z[1]) / c
-        out[2] = (-a_u - z[2]) / c
-    else:
-        out[0] = mpdot
-        out[1] = f_slope
-        out[2] = 0.0
-
-
-@njit(cache=True, inline="always")
-def _dot(a, b):
-    s = 0.0
-    for i in range(a.shape[0]):
-        s += a[i] * b[i]
-    return s
 
 
 @njit(cache=True)
@@ -156,8 +146,8 @@ def _unit_p(h, ptab, e_res, om_n, b, gam, phic, hr, hi, cst, phi, res, qo, qdo, 
         zo[j] = 0.0
     advance_modes_p(qo, qdo, zo, 0.0, h, ptab, e_res, om_n, cst[K_C], b, gam, phic, hr, hi, 0.0,
                     cst[K_OM], 0.0, 0.0, 1.0 / h, 0.0)
-    _zdot(zo, cst[K_C], 0.0, 0.0, 1.0, 1.0 / h, 0.0, zdw)
-    return _dot(phi, qo) + _dot(res, zo), _dot(phi, qdo) + _dot(res, zdw)
+    residual_lag_rates(zo, cst[K_C], 0.0, 0.0, 1.0, 1.0 / h, 0.0, zdw)
+    return dot(phi, qo) + dot(res, zo), dot(phi, qdo) + dot(res, zdw)
 
 
 @njit(cache=True, inline="always")
@@ -176,9 +166,9 @@ def _base_run(q, qd, z, t0, hh, ptab, e_res, om_n, b, gam, phic, resc, hr, hi, c
     kv, om = cst[K_KV], cst[K_OM]
     advance_modes_sc(qa, qda, za, hh, ptab, e_res, om_n, cst[K_C], b, gam, phic, hr, hi, kv, om,
                      s0, co0, s1, co1, f0, -f0 / hh, cst[K_AY])
-    uy, uyd = _stage_y(cst, t0 + hh)
-    _zdot(za, cst[K_C], kv * s1, kv * om * co1, 0.0, -f0 / hh, cst[K_AY], zd)
-    return uy + _dot(phic, qa) + _dot(resc, za), uyd + _dot(phic, qda) + _dot(resc, zd)
+    uy, uyd = base_motion(cst, t0 + hh)
+    residual_lag_rates(za, cst[K_C], kv * s1, kv * om * co1, 0.0, -f0 / hh, cst[K_AY], zd)
+    return beam_y(uy, phic, qa, resc, za), beam_y(uyd, phic, qda, resc, zd)
 
 
 @njit(cache=True, inline="always")
@@ -199,21 +189,26 @@ LADDER_N = 8 * 32    # up to 2^-12 s ≈ 2.4e-4 s
 
 @njit(cache=True, inline="always")
 def _node_forces(y, v, f, yb_a, kap, ybd_a, kapd, s_eo, s_os, vi_eo, vi_os, p_eo, p_os, cst,
-                 air):
-    """Residual pieces at a node: (a, R3, ∂a/∂y, ∂a/∂v, ∂R3/∂y, ∂R3/∂v, ∂R3/∂F, F_os)."""
+                 air, dfair):
+    """Residual pieces at a node: (a, R3, ∂a/∂y, ∂a/∂v, ∂R3/∂y, ∂R3/∂v, ∂R3/∂F, F_os).
+
+    The node's y_b = yb_a + κ F and ẏ_b = ybd_a + κ̇ F are affine in the node force F (the
+    beam is linear); a = v̇_o (``sphere_acceleration``), R3 = F − F_eo (the algebraic loop).
+    dfair: the held air-film PDE correction (N, 0 unless air_film = pde).
+    """
     m = cst[K_MO]
     r0 = cst[K_R0]
-    g_os = cst[K_YS] - r0 - y
-    fo, ko, co = total_force(s_os, g_os, -v, vi_os, p_os, cst[K_FILMS_OS],
-                             p_os[P_AIR_FLYING] > 0.5, air[0], air[1], air[2], air[3])
-    a = (-f + fo) / m + cst[K_GRAV]
+    fo, ko, co = total_force(s_os, substrate_gap(cst[K_YS], r0, y), -v, vi_os, p_os,
+                             cst[K_FILMS_OS], p_os[P_AIR_FLYING] > 0.5, air[0], air[1], air[2],
+                             air[3])
+    a = sphere_acceleration(f, fo, cst)
     if cst[K_UNDER] > 0.5:
-        g_eo = y - r0 - (yb_a + kap * f)
+        g_eo = endeffector_gap(y, r0, yb_a + kap * f)
         gd_eo = v - (ybd_a + kapd * f)
         fe, ke, ce = total_force(s_eo, g_eo, gd_eo, vi_eo, p_eo, cst[K_FILMS_EO],
                                  cst[K_AIR_EO] > 0.5, air[0], air[1], air[2], air[3])
         if s_eo == FLYING:
-            fe += cst[K_DFAIR]  # PDE correction of the air film (0 unless air_film = pde)
+            fe += dfair
         r3 = f - fe
         return a, r3, -ko / m, -co / m, -ke, -ce, 1.0 + ke * kap + ce * kapd, fo
     return a, f, -ko / m, -co / m, 0.0, 0.0, 1.0, fo
@@ -248,7 +243,7 @@ def _solve3(a, r):
 
 @njit(cache=True, inline="always")
 def _newton(y0, v0, f0, cy, cv, dh, yb_a, kap, ybd_a, kapd, s_eo, s_os, vi_eo, vi_os, p_eo,
-            p_os, cst, air, sc_y, sc_v, jac, rhs, part):
+            p_os, cst, air, dfair, sc_y, sc_v, jac, rhs, part):
     """Solve y − cy − dh·v = 0, v − cv − dh·a(y, v, F) = 0, F − F_eo(y, v, F) = 0.
 
     Returns (y, v, F, a, iterations, converged); part = [∂a/∂y, ∂a/∂v, ∂R3/∂y, ∂R3/∂v,
@@ -262,7 +257,7 @@ def _newton(y0, v0, f0, cy, cv, dh, yb_a, kap, ybd_a, kapd, s_eo, s_os, vi_eo, v
     for it in range(1, 16):
         a, r3, ay, av, r3y, r3v, r3f, _ = _node_forces(y, v, f, yb_a, kap, ybd_a, kapd, s_eo,
                                                         s_os, vi_eo, vi_os, p_eo, p_os, cst,
-                                                        air)
+                                                        air, dfair)
         rhs[0] = -(y - cy - dh * v)
         rhs[1] = -(v - cv - dh * a)
         rhs[2] = -r3
@@ -291,34 +286,23 @@ def _newton(y0, v0, f0, cy, cv, dh, yb_a, kap, ybd_a, kapd, s_eo, s_os, vi_eo, v
 
 @njit(cache=True)
 def consistent_force(y, v, q, qd, z, t, s_eo, vi_eo, p_eo, phic, resc, cst, air, a_u, f_guess):
-    """F_b at an instant, solving the algebraic loop through the residual lag ż_F.
+    """F_b (N) at an instant t (s) of the state (y_o, v_o, q, q̇, z): the algebraic loop.
 
-    ẏ_b = u̇_y + φ_cᵀq̇ + R_c·ż with ż_F = (F − z_F)/C (docs/coupled_model.md).
+    ẏ_b = u̇_y + φ_cᵀq̇ + R_c·ż with ż_F = (F_b − z_F)/C (docs/coupled_model.md); the F_b term
+    is split off (``beam_force``). 0 when the sphere is not under the beam.
     """
     if cst[K_UNDER] < 0.5:
         return 0.0
     c = cst[K_C]
-    uy, uyd = _stage_y(cst, t)
-    mp = cst[K_KV] * math.sin(cst[K_OM] * t + cst[K_PH])
-    yb = uy + _dot(phic, q) + _dot(resc, z)
-    ybd0 = uyd + _dot(phic, qd)
-    if c > 0.0:
-        ybd0 += resc[0] * (mp - z[0]) / c + resc[2] * (-a_u - z[2]) / c - resc[1] * z[1] / c
-        kd = resc[1] / c
-    else:
-        ybd0 += resc[0] * cst[K_KV] * cst[K_OM] * math.cos(cst[K_OM] * t + cst[K_PH])
-        kd = 0.0
-    g = y - cst[K_R0] - yb
-    f = f_guess
-    for _ in range(8):
-        fe, _, ce = total_force(s_eo, g, v - ybd0 - kd * f, vi_eo, p_eo, cst[K_FILMS_EO],
-                                cst[K_AIR_EO] > 0.5, air[0], air[1], air[2], air[3])
-        r = f - fe
-        df = r / (1.0 + ce * kd)
-        f -= df
-        if abs(df) <= 1e-13 * abs(f) + 1e-20:
-            break
-    return f
+    uy, uyd = base_motion(cst, t)
+    mp, mpd = drive_moment(cst, t)
+    zd = np.empty(3)
+    # ż with F_b = 0; the loop adds R_F F_b / C (k_loop).
+    residual_lag_rates(z, c, mp, mpd, 0.0, 0.0, a_u, zd)
+    k_loop = resc[1] / c if c > 0.0 else 0.0
+    g = endeffector_gap(y, cst[K_R0], beam_y(uy, phic, q, resc, z))
+    return beam_force(g, v - beam_y(uyd, phic, qd, resc, zd), k_loop, f_guess, s_eo, vi_eo,
+                      p_eo, cst[K_FILMS_EO], cst[K_AIR_EO] > 0.5, air, BEAM_FORCE_TOL)
 
 
 @njit(cache=True, inline="always")
@@ -383,19 +367,20 @@ def _fire_kind(s, g, p):
 
 
 @njit(cache=True)
-def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, resc, phil, resl,
+def coupled_segment(t, t_end, q, qd, z, sph, ist, fb, om_n, b, gam, phic, resc, phil, resl,
                     hr, hi, smat, cst, p_eo, p_os, air, h_io, k_next, dt_sample,
                     samples, n_samp_cap, events, n_ev_cap, energy, counts, pde_p, pde_r,
                     pde_par, log_d, qp, ladder):
     """Advance the coupled system from t towards t_end (s).
 
     In/out: q, qd, z (beam), sph = [y_o, v_o], ist = [s_eo, s_os, v_imp_eo, v_imp_os],
-    fprev = [F_b at t], h_io = [step size to try, event-retry flag], energy, counts. Samples at times
-    k·dt_sample (k ≥ k_next) up to the reached time go to ``samples`` (rows); events to
-    ``events`` rows (t, interface 0=eo/1=os, old, new, v_imp).
+    fb = [F_b at t, held PDE air correction] (layout FB_*), h_io = [step size to try,
+    event-retry flag], energy, counts. Samples at times k·dt_sample (k ≥ k_next) up to the
+    reached time go to ``samples`` (rows); events to ``events`` rows (t, interface
+    0=eo/1=os, old, new, v_imp).
     Air-film PDE (cst[K_PDE] = 1): pde_p is the pressure P = p/p_a on the nodes pde_r (m),
     advanced after every accepted FLYING step from the step's gaps; the force difference
-    F_pde − F_qs at the step end is applied, held, over the next step (cst[K_DFAIR]).
+    F_pde − F_qs at the step end is applied, held, over the next step (fb[FB_DFAIR]).
     Returns (status, t_reached, n_samples, n_events, k_next).
     """
     n = q.shape[0]
@@ -445,7 +430,7 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
     y_n, v_n = sph[0], sph[1]
     s_eo, s_os = int(ist[0]), int(ist[1])
     vi_eo, vi_os = ist[2], ist[3]
-    f_n = fprev[0]
+    f_n = fb[FB_F]
     # Rate of F at t from the last accepted piece (predictor); 0 after a discontinuity.
     fd_n = 0.0
     # First-same-as-last: a_n (and the start-of-step powers) carry over from the end of the
@@ -459,7 +444,7 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
                 or steps_here >= cst[K_MAXSTEPS]):
             sph[0], sph[1] = y_n, v_n
             ist[0], ist[1], ist[2], ist[3] = s_eo, s_os, vi_eo, vi_os
-            fprev[0] = f_n
+            fb[FB_F] = f_n
             h_io[0] = h
             h_io[1] = 1.0 if event_retry else 0.0
             return STATUS_FULL, t, n_s, n_e, k_next
@@ -477,17 +462,18 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
         h1 = GAMMA * h
         h2 = h - h1
         # Start-of-step quantities; sin/cos of the drive phase once per node (t, t + γh, t + h).
-        uy0, uyd0 = _stage_y(cst, t)
+        uy0, uyd0 = base_motion(cst, t)
         sn0, cs0 = math.sin(om * t + ph), math.cos(om * t + ph)
         sng, csg = math.sin(om * (t + h1) + ph), math.cos(om * (t + h1) + ph)
         sn1, cs1 = math.sin(om * (t + h) + ph), math.cos(om * (t + h) + ph)
-        _zdot(z, c, kv * sn0, kv * om * cs0, f_n, 0.0, a_u, zd)
-        yb_n = uy0 + _dot(phic, q) + _dot(resc, z)
-        ybd_n = uyd0 + _dot(phic, qd) + _dot(resc, zd)
+        residual_lag_rates(z, c, kv * sn0, kv * om * cs0, f_n, 0.0, a_u, zd)
+        yb_n = beam_y(uy0, phic, q, resc, z)
+        ybd_n = beam_y(uyd0, phic, qd, resc, zd)
         # ẏ_b at t uses ż_F with the current F (consistent_force made it so).
         if not have_a:
             a_n, _, _, _, _, _, _, _ = _node_forces(y_n, v_n, f_n, yb_n, 0.0, ybd_n, 0.0, s_eo,
-                                                    s_os, vi_eo, vi_os, p_eo, p_os, cst, air)
+                                                    s_os, vi_eo, vi_os, p_eo, p_os, cst, air,
+                                                    fb[FB_DFAIR])
             have_a = True
         if slot == lad or not c_ok[slot]:
             c_e[slot, 0] = transitions(om_n, c, h1, c_p1[slot])
@@ -511,7 +497,8 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
         y_g, v_g, f_g, a_g, its, ok = _newton(
             y_n + h1 * (v_n + 0.5 * h1 * a_n), v_n + h1 * a_n, f_n + h1 * fd_n,
             y_n + dh * v_n, v_n + dh * a_n, dh, yb_a, ku1, ybd_a,
-            kud1, s_eo, s_os, vi_eo, vi_os, p_eo, p_os, cst, air, sc_y, sc_v, jac, rhs, part)
+            kud1, s_eo, s_os, vi_eo, vi_os, p_eo, p_os, cst, air, fb[FB_DFAIR], sc_y, sc_v, jac, rhs,
+            part)
         counts[C_NEWTON] += its
         if not ok:
             counts[C_FAIL_NEWTON] += 1
@@ -519,7 +506,7 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
                 return STATUS_FAIL, t, n_s, n_e, k_next
             h *= 0.25
             continue
-        g_eog = y_g - r0 - (yb_a + ku1 * f_g)
+        g_eog = endeffector_gap(y_g, r0, yb_a + ku1 * f_g)
         # Beam state at t + γh: base + F_γ · unit.
         _combine(qa, qda, za, f_g, qu1, qdu1, zu1, qg, qdg, zg)
         # ---- stage 2: BDF2 to t + h. Predictor: Taylor from t + γh, F along stage 1's slope.
@@ -530,8 +517,8 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
         y_1, v_1, f_1, a_1, its, ok = _newton(
             y_g + h2 * (v_g + 0.5 * h2 * a_g), v_g + h2 * a_g, f_g + (f_g - f_n) * (h2 / h1),
             C1 * y_g - C2 * y_n, C1 * v_g - C2 * v_n, dh, yb_a1, ku2,
-            ybd_a1, kud2, s_eo, s_os, vi_eo, vi_os, p_eo, p_os, cst, air, sc_y, sc_v, jac, rhs,
-            part)
+            ybd_a1, kud2, s_eo, s_os, vi_eo, vi_os, p_eo, p_os, cst, air, fb[FB_DFAIR], sc_y, sc_v,
+            jac, rhs, part)
         counts[C_NEWTON] += its
         if not ok:
             counts[C_FAIL_NEWTON] += 1
@@ -562,13 +549,13 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
             event_retry = False
             continue
         # ---- events at the step end
-        g_eo1 = y_1 - r0 - (yb_a1 + ku2 * f_1)
+        g_eo1 = endeffector_gap(y_1, r0, yb_a1 + ku2 * f_1)
         gd_eo1 = v_1 - (ybd_a1 + kud2 * f_1)
-        g_os1 = cst[K_YS] - r0 - y_1
+        g_os1 = substrate_gap(cst[K_YS], r0, y_1)
         tau_ev = h
         which = -1
         if under and _fired(s_eo, g_eo1, p_eo):
-            g_eo0 = y_n - r0 - yb_n
+            g_eo0 = endeffector_gap(y_n, r0, yb_n)
             thr = _event_threshold(s_eo, _fire_kind(s_eo, g_eo1, p_eo), p_eo)
             tau = _crossing(g_eo0, v_n - ybd_n, g_eo1, gd_eo1, h, thr)
             if tau <= tau_ev:
@@ -576,7 +563,7 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
                 which = 0
         if _fired(s_os, g_os1, p_os):
             thr = _event_threshold(s_os, _fire_kind(s_os, g_os1, p_os), p_os)
-            tau = _crossing(cst[K_YS] - r0 - y_n, -v_n, g_os1, -v_1, h, thr)
+            tau = _crossing(substrate_gap(cst[K_YS], r0, y_n), -v_n, g_os1, -v_1, h, thr)
             if tau <= tau_ev:
                 tau_ev = tau
                 which = 1
@@ -625,37 +612,29 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
                     sn_p, cs_p = math.sin(om * ts + ph), math.cos(om * ts + ph)
             piece_prev = piece
             ts_prev = ts
-            uys, _ = _stage_y(cst, ts)
+            uys, _ = base_motion(cst, ts)
             yo_s, vo_s = _hermite(y_n, v_n, y_1, v_1, h, ts - t)
-            row = samples[n_s]
-            row[S_T] = ts
-            row[S_YL] = uys + _dot(phil, qs) + _dot(resl, zs)
-            row[S_YB] = uys + _dot(phic, qs) + _dot(resc, zs)
-            row[S_YO] = yo_s
-            row[S_VO] = vo_s
-            row[S_GEO] = yo_s - r0 - row[S_YB]
-            row[S_GOS] = cst[K_YS] - r0 - yo_s
-            row[S_FEO] = fs if under else 0.0
-            fo_s, _, _ = total_force(s_os, row[S_GOS], -vo_s, vi_os, p_os, cst[K_FILMS_OS],
-                                     p_os[P_AIR_FLYING] > 0.5, air[0], air[1], air[2], air[3])
-            row[S_FOS] = fo_s
-            row[S_SEO] = s_eo
-            row[S_SOS] = s_os
+            fo_s, _, _ = total_force(s_os, substrate_gap(cst[K_YS], r0, yo_s), -vo_s, vi_os,
+                                     p_os, cst[K_FILMS_OS], p_os[P_AIR_FLYING] > 0.5, air[0],
+                                     air[1], air[2], air[3])
+            write_sample(samples[n_s], ts, beam_y(uys, phil, qs, resl, zs),
+                         beam_y(uys, phic, qs, resc, zs), yo_s, vo_s, fs if under else 0.0, fo_s,
+                         s_eo, s_os, r0, cst[K_YS])
             n_s += 1
             k_next += 1
         # ---- energy: powers at the three nodes, 3rd-order quadrature
         if track_energy:
-            _accumulate_energy(energy, h, t, tg, t1, q, qd, z, qg, qdg, zg, q1, qd1, z1,
-                               f_n, f_g, f_1, (f_g - f_n) / h1, (f_1 - f_g) / h2,
-                               y_n, v_n, y_g, v_g, y_1, v_1, yb_n, ybd_n,
-                               om_n, b, gam, phic, resc, smat, cst, s_eo, s_os, vi_eo, vi_os,
-                               p_eo, p_os, air, have_p0, pw, ew)
+            accumulate_energy(energy, h, t, tg, t1, q, qd, z, qg, qdg, zg, q1, qd1, z1,
+                              f_n, f_g, f_1, (f_g - f_n) / h1, (f_1 - f_g) / h2,
+                              y_n, v_n, y_g, v_g, y_1, v_1, yb_n, ybd_n,
+                              om_n, b, gam, phic, resc, smat, cst, s_eo, s_os, vi_eo, vi_os,
+                              p_eo, p_os, air, fb[FB_DFAIR], have_p0, pw, ew)
         # The end powers are the next step's start powers unless they depend on the slope of
         # F (C = 0: ż_F = Ḟ jumps between steps) or on the held PDE correction (renewed below).
         have_p0 = track_energy and c > 0.0 and cst[K_PDE] < 0.5
         fd_n = (f_1 - f_g) / h2
         # ---- commit the step
-        y_n_prev_gap = y_n - r0 - yb_n
+        y_n_prev_gap = endeffector_gap(y_n, r0, yb_n)
         h_prev = h
         for i in range(n):
             q[i] = q1[i]
@@ -675,7 +654,7 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
             # ambient pressure, which is what it would relax to.
             for i in range(pde_p.shape[0]):
                 pde_p[i] = 1.0
-            cst[K_DFAIR] = 0.0
+            fb[FB_DFAIR] = 0.0
         elif cst[K_PDE] > 0.5 and under and s_eo == FLYING:
             films = cst[K_FILMS_EO]
             hc0 = max(y_n_prev_gap - films, 1e-10)
@@ -688,11 +667,11 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
                 for i in range(pde_p.shape[0]):
                     pde_p[i] = p_new[i]
                 gq, _ = air_qs_damping(hc1, air[0], air[1], air[2], air[3])
-                cst[K_DFAIR] = air_pde_force(pde_p, pde_r, pde_par[PP_PA]) - gq * gd_eo1
+                fb[FB_DFAIR] = air_pde_force(pde_p, pde_r, pde_par[PP_PA]) - gq * gd_eo1
             else:
                 for i in range(pde_p.shape[0]):
                     pde_p[i] = 1.0
-                cst[K_DFAIR] = 0.0
+                fb[FB_DFAIR] = 0.0
         changed = False
         if which >= 0 or (under and _fired(s_eo, g_eo1, p_eo)) or _fired(s_os, g_os1, p_os):
             if under:
@@ -701,24 +680,20 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
                     energy[E_TRANSITION] += potential(s_eo, g_eo1, p_eo) - potential(new, g_eo1,
                                                                                       p_eo)
                     if new == CONTACT:
-                        vi_eo = -gd_eo1
-                    ev_row = events[n_e]
-                    ev_row[0], ev_row[1], ev_row[2], ev_row[3], ev_row[4] = t, 0, s_eo, new, vi_eo
-                    n_e += 1
+                        vi_eo = contact_entry_speed(gd_eo1)
+                    n_e = write_event(events, n_e, t, 0, s_eo, new, vi_eo)
                     s_eo = new
                     # The film is flooded or squeezed out: ambient pressure when it reopens.
                     for i in range(pde_p.shape[0]):
                         pde_p[i] = 1.0
-                    cst[K_DFAIR] = 0.0
+                    fb[FB_DFAIR] = 0.0
                     changed = True
             new = settle_state(s_os, g_os1, p_os)
             if new != s_os:
                 energy[E_TRANSITION] += potential(s_os, g_os1, p_os) - potential(new, g_os1, p_os)
                 if new == CONTACT:
-                    vi_os = v_1  # closing speed of the os gap: −ġ_os = v_o
-                ev_row = events[n_e]
-                ev_row[0], ev_row[1], ev_row[2], ev_row[3], ev_row[4] = t, 1, s_os, new, vi_os
-                n_e += 1
+                    vi_os = contact_entry_speed(-v_1)  # ġ_os = −v_o
+                n_e = write_event(events, n_e, t, 1, s_os, new, vi_os)
                 s_os = new
                 changed = True
         if changed:
@@ -736,94 +711,10 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fprev, om_n, b, gam, phic, res
         h = min(h, cst[K_HMAX])
     sph[0], sph[1] = y_n, v_n
     ist[0], ist[1], ist[2], ist[3] = s_eo, s_os, vi_eo, vi_os
-    fprev[0] = f_n
+    fb[FB_F] = f_n
     h_io[0] = h
     h_io[1] = 1.0 if event_retry else 0.0
     return STATUS_DONE, t, n_s, n_e, k_next
-
-
-@njit(cache=True)
-def _node_power(t, q, qd, z, f, fslope, y, v, yb, ybd, om_n, b, gam, phic, smat, cst,
-                s_eo, s_os, vi_eo, vi_os, p_eo, p_os, air, zd, sz, out):
-    """Powers at one instant: out = [piezo, stage, struct, res, D_eo, D_os] (W)."""
-    c = cst[K_C]
-    kv, om, ph = cst[K_KV], cst[K_OM], cst[K_PH]
-    mp = kv * math.sin(om * t + ph)
-    a_u = cst[K_AY]
-    _zdot(z, c, mp, kv * om * math.cos(om * t + ph), f, fslope, a_u, zd)
-    for j in range(3):
-        sz[j] = smat[j, 0] * zd[0] + smat[j, 1] * zd[1] + smat[j, 2] * zd[2]
-    _, uyd = _stage_y(cst, t)
-    bq = 0.0
-    gq = 0.0
-    ds = 0.0
-    for i in range(q.shape[0]):
-        bq += b[i] * qd[i]
-        gq += gam[i] * qd[i]
-        ds += c * om_n[i] * om_n[i] * qd[i] * qd[i]
-    out[0] = mp * (bq + sz[0])
-    out[1] = -a_u * (gq + sz[2]) - f * uyd
-    out[2] = ds
-    out[3] = c * (zd[0] * sz[0] + zd[1] * sz[1] + zd[2] * sz[2]) if c > 0.0 else 0.0
-    r0 = cst[K_R0]
-    # Every dissipative force is affine in ġ (lubrication c ġ, impact damping C_m ġ, air G ġ),
-    # so the dissipated power is (∂F/∂ġ) ġ²: one force evaluation per interface.
-    if cst[K_UNDER] > 0.5:
-        gd = v - ybd
-        _, _, ce = total_force(s_eo, y - r0 - yb, gd, vi_eo, p_eo, cst[K_FILMS_EO],
-                               cst[K_AIR_EO] > 0.5, air[0], air[1], air[2], air[3])
-        out[4] = ce * gd * gd
-        if s_eo == FLYING:
-            out[4] += cst[K_DFAIR] * gd  # PDE part of the air film, counted as air
-    else:
-        out[4] = 0.0
-    _, _, co = total_force(s_os, cst[K_YS] - r0 - y, -v, vi_os, p_os, cst[K_FILMS_OS],
-                           p_os[P_AIR_FLYING] > 0.5, air[0], air[1], air[2], air[3])
-    out[5] = co * v * v
-
-
-@njit(cache=True)
-def _accumulate_energy(energy, h, t0, tg, t1, q0, qd0, z0, qg, qdg, zg, q1, qd1, z1,
-                       f0, fg, f1, sl1, sl2, y0, v0, yg, vg, y1, v1, yb0, ybd0,
-                       om_n, b, gam, phic, resc, smat, cst, s_eo, s_os, vi_eo, vi_os,
-                       p_eo, p_os, air, reuse0, pw, ew):
-    """Add ∫ power dt over the step for every energy term (3rd-order quadrature).
-
-    pw: (3, 6) powers at t0, tg, t1 (W); with reuse0 row 0 already holds the powers at t0 (the
-    last step's row 2), else it is computed. Row 2 is left for the next step. ew: 6 scratch.
-    """
-    zd = ew[0:3]
-    sz = ew[3:6]
-    if reuse0:
-        for k in range(6):
-            pw[0, k] = pw[2, k]
-    else:
-        _node_power(t0, q0, qd0, z0, f0, sl1, y0, v0, yb0, ybd0, om_n, b, gam, phic, smat, cst,
-                    s_eo, s_os, vi_eo, vi_os, p_eo, p_os, air, zd, sz, pw[0])
-    ybg, ybdg = _beam_at(tg, qg, qdg, zg, fg, sl2, phic, resc, cst, zd)
-    _node_power(tg, qg, qdg, zg, fg, sl2, yg, vg, ybg, ybdg, om_n, b, gam, phic, smat, cst,
-                s_eo, s_os, vi_eo, vi_os, p_eo, p_os, air, zd, sz, pw[1])
-    yb1, ybd1 = _beam_at(t1, q1, qd1, z1, f1, sl2, phic, resc, cst, zd)
-    _node_power(t1, q1, qd1, z1, f1, sl2, y1, v1, yb1, ybd1, om_n, b, gam, phic, smat, cst,
-                s_eo, s_os, vi_eo, vi_os, p_eo, p_os, air, zd, sz, pw[2])
-    w0, wg, w1 = h * _B1, h * _B2, h * _B3
-    energy[E_PIEZO] += w0 * pw[0, 0] + wg * pw[1, 0] + w1 * pw[2, 0]
-    energy[E_STAGE] += w0 * pw[0, 1] + wg * pw[1, 1] + w1 * pw[2, 1]
-    energy[E_STRUCT] += w0 * pw[0, 2] + wg * pw[1, 2] + w1 * pw[2, 2]
-    energy[E_RES] += w0 * pw[0, 3] + wg * pw[1, 3] + w1 * pw[2, 3]
-    energy[E_EO + s_eo] += w0 * pw[0, 4] + wg * pw[1, 4] + w1 * pw[2, 4]
-    energy[E_OS + s_os] += w0 * pw[0, 5] + wg * pw[1, 5] + w1 * pw[2, 5]
-
-
-@njit(cache=True)
-def _beam_at(t, q, qd, z, f, fslope, phic, resc, cst, zd):
-    """(y_b, ẏ_b) at time t from a beam state and the coupling force there; zd: 3 scratch."""
-    c = cst[K_C]
-    kv, om, ph = cst[K_KV], cst[K_OM], cst[K_PH]
-    _zdot(z, c, kv * math.sin(om * t + ph), kv * om * math.cos(om * t + ph), f, fslope,
-          cst[K_AY], zd)
-    uy, uyd = _stage_y(cst, t)
-    return uy + _dot(phic, q) + _dot(resc, z), uyd + _dot(phic, qd) + _dot(resc, zd)
 
 
 def new_ladder(n_modes: int) -> tuple:
@@ -839,18 +730,3 @@ def new_ladder(n_modes: int) -> tuple:
             np.empty((lad + 1, 3)), np.zeros(lad + 1, dtype=np.bool_))
 
 
-@njit(cache=True)
-def stored_energy(q, qd, z, y_o, v_o, om_n, smat, cst, s_eo, s_os, g_eo, g_os, p_eo, p_os):
-    """Stored energy (J): modal, residual, sphere kinetic + gravity, interface potentials."""
-    e = 0.0
-    for i in range(q.shape[0]):
-        e += 0.5 * (qd[i] * qd[i] + om_n[i] * om_n[i] * q[i] * q[i])
-    er = 0.0
-    for j in range(3):
-        for k in range(3):
-            er += 0.5 * z[j] * smat[j, k] * z[k]
-    es = 0.5 * cst[K_MO] * v_o * v_o - cst[K_MO] * cst[K_GRAV] * y_o
-    ev = potential(s_os, g_os, p_os)
-    if cst[K_UNDER] > 0.5:
-        ev += potential(s_eo, g_eo, p_eo)
-    return e, er, es, ev

@@ -86,8 +86,8 @@ def run_point(point: dict) -> dict:
         omega = 2 * math.pi * scene.drive.frequency
         row.update(point_metrics(s, sim.events, point["t_approach"], point["settle"],
                                  point["n_peaks"], omega, scene.sphere.present))
-        row["steps"] = int(sim.counts[0])
-        row["energy_residual"] = (float(sim.energy_report()["residual"]) if sim.counts[0]
+        row["steps"] = int(sim.counters.steps)
+        row["energy_residual"] = (float(sim.energy_report()["residual"]) if sim.counters.steps
                                   else math.nan)
         row["wall_s"] = t1 - t0
         row["rtf"] = float(sim.t) / run_wall if run_wall > 0 else math.nan

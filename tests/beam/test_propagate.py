@@ -10,7 +10,6 @@ from scipy.integrate import solve_ivp
 from micro_osc_sim.beam.propagate import (
     N_PTAB,
     advance_modes,
-    advance_modes_p,
     drive_response,
     mode_transition,
     transitions,
@@ -145,18 +144,15 @@ def test_residual_lag_over_a_short_step_matches_closed_form():
     assert z[1] == pytest.approx(ref, rel=1e-14)
 
 
-def test_four_column_table_gives_the_same_step():
-    # A table of exp(A h) only (the layout before N_PTAB) computes the polynomial responses per
-    # call: the same numbers as the cached columns.
+def test_cached_polynomial_columns_are_the_exact_responses():
+    # Columns 4..7 of a transition table are the polynomial-force responses of each mode:
+    # the same numbers as _poly_coefficients on the table's own exp(A h).
+    from micro_osc_sim.beam.propagate import _poly_coefficients
+
     omega = np.array([686.43, 2.4e5])
     c, h = 1.87e-5, 3e-8
-    args = (omega, c, np.array([3.0, -1.0]), np.array([0.01, 0.002]), np.array([110.0, -40.0]),
-            np.zeros(2), np.zeros(2), 0.0, 1.0, 0.0, 2e-3, 40.0, 0.7)
-    out = []
-    for ncol in (4, N_PTAB):
-        tab = np.empty((2, ncol))
-        e = transitions(omega, c, h, tab)
-        q, qd, z = np.array([2e-10, 1e-12]), np.array([-3e-6, 1e-7]), np.array([0.0, 2e-3, -0.5])
-        advance_modes_p(q, qd, z, 1e-3, h, tab, e, *args)
-        out.append(np.concatenate([q, qd, z]))
-    np.testing.assert_array_equal(out[0], out[1])
+    tab = np.empty((2, N_PTAB))
+    transitions(omega, c, h, tab)
+    for i in range(2):
+        ref = _poly_coefficients(omega[i], c, h, tab[i, 0], tab[i, 1], tab[i, 2], tab[i, 3])
+        np.testing.assert_array_equal(tab[i, 4:8], ref)

@@ -10,7 +10,6 @@ from micro_osc_sim.errors import SimulationError
 from micro_osc_sim.interfaces.states import CONTACT, P_BAND, P_GENTER, P_HRUPT
 from micro_osc_sim.scene.load import load_scene
 from micro_osc_sim.simulator import Simulator
-from micro_osc_sim.solver.reference import reference_run
 
 T_APPROACH = 0.0121
 WINDOW = 0.002  # the first 2 ms after the approach (docs/error.md)
@@ -28,7 +27,7 @@ def references():
     out = {}
     for v in (5, 10, 20):
         sim = _after_approach(v)
-        out[v] = reference_run(sim, T_APPROACH + WINDOW, rtol=1e-10)
+        out[v] = sim.reference(T_APPROACH + WINDOW, rtol=1e-10)
     return out
 
 
@@ -130,7 +129,7 @@ def test_contact_entry_records_closing_velocity():
 def test_sphere_not_under_the_beam_is_not_integrated():
     sim = Simulator(load_scene("paper_5v", ["duration=0.01"]))
     sim.run()
-    assert sim.counts[0] == 0  # the sphere rested: no coupled step before the approach
+    assert sim.counters.steps == 0  # the sphere rested: no coupled step before the approach
     assert math.isfinite(sim.y_o)
 
 
@@ -204,7 +203,7 @@ def test_hovering_end_effector_is_skipped_at_a_small_cost():
     a = skip.run()
     full = Simulator(load_scene("paper_5v", [*base, "solver.air_force_fraction=0"]))
     b = full.run()
-    assert skip.counts[0] == 0 and full.counts[0] > 100
+    assert skip.counters.steps == 0 and full.counters.steps > 100
     after = a.t > T_APPROACH
     amp = 0.5 * np.ptp(b.y_laser[after])
     assert np.max(np.abs(a.y_laser - b.y_laser)) < 3e-4 * amp

@@ -15,7 +15,7 @@ from micro_osc_sim.interfaces.states import CONTACT, P_GAMMA, P_GENTER, P_R0, P_
 from micro_osc_sim.scene.load import load_scene as _load_scene
 from micro_osc_sim.scene.schema import ApproachCommand
 from micro_osc_sim.simulator import Simulator, ZeroLaser
-from micro_osc_sim.solver import trbdf2 as tb
+from micro_osc_sim.solver.layout import E_RES
 
 
 def load_scene(name, overrides):
@@ -130,4 +130,4 @@ def test_lag_transient_after_a_stage_acceleration_jump_is_resolved():
     # Measured −9e-5 (the rest is the quadrature of the modes' ringing at the 1.4e-5 s steps);
     # −6.2e-3 when the first step was not capped.
     assert abs(rep["residual"]) <= 5e-4
-    assert 0.0 <= sim.energy[tb.E_RES] < 1e-14  # the lags' true dissipation here: 2e-16 J
+    assert 0.0 <= sim.energy[E_RES] < 1e-14  # the lags' true dissipation here: 2e-16 J

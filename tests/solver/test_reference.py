@@ -11,10 +11,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from micro_osc_sim.analysis.signals import normalised_rms_error
 from micro_osc_sim.errors import SimulationError
 from micro_osc_sim.interfaces.states import (
     CONTACT,
@@ -28,7 +30,6 @@ from micro_osc_sim.scene.load import load_scene
 from micro_osc_sim.scene.schema import ApproachCommand
 from micro_osc_sim.simulator import Simulator
 from micro_osc_sim.solver.model import G_GRAVITY, build_model, interface_values
-from micro_osc_sim.solver.reference import normalised_rms_error, reference_run
 
 # Air off, drive off, and no liquid bridge at all. A tiny RH does NOT remove the bridge in this
 # model: r_K shrinks but the Laplace pressure gamma/r_K = R T ln(1/RH)/V_m grows, so the
@@ -62,7 +63,7 @@ def free_scene():
 def test_free_beam_matches_exact_propagation(free_scene, method):
     sim = Simulator(free_scene)
     before = sim.snapshot()
-    r = reference_run(sim, 2e-3, method=method)
+    r = sim.reference(2e-3, method=method)
     assert _same_state(before, sim.snapshot())  # sim untouched
     exact = Simulator(free_scene).advance(2e-3)
     keep = exact.t > 0.0  # the reference samples strictly after sim.t
@@ -81,7 +82,7 @@ def test_free_beam_with_stage_moving_in_y(free_scene):
         s.submit(ApproachCommand(y=1e-6, max_speed=1e-3), 0.0)
         s.advance(0.0)
     assert sims[0].stage.moving(0.0)
-    r = reference_run(sims[0], 2.5e-3)
+    r = sims[0].reference(2.5e-3)
     exact = sims[1].advance(2.5e-3)
     keep = exact.t > 0.0
     scale = np.max(np.abs(exact.y_laser))
@@ -98,7 +99,7 @@ def paper_sim():
 def test_resting_sphere_stays_at_rest(paper_sim):
     sim = paper_sim  # t = 0: sphere at static equilibrium on the substrate, not under the beam
     assert sim.s_os == CONTACT
-    r = reference_run(sim, 1e-3, rtol=1e-10)
+    r = sim.reference(1e-3, rtol=1e-10)
     assert r["events"] == []
     assert np.max(np.abs(r["y_o"] - sim.y_o)) < 1e-15
     assert np.max(np.abs(r["v_o"])) < 1e-10
@@ -112,11 +113,11 @@ def test_resting_sphere_stays_at_rest(paper_sim):
 def test_drop_onto_substrate_free_fall():
     sim = _dry_sim()
     h = 1e-8  # m above contact, at rest
-    sim.y_o = sim.model.y_s - sim.model.r0 - h
-    sim.s_os = FLYING
-    sim.v_o = 0.0
+    sim.restore(replace(sim.snapshot(), y_o=sim.model.y_s - sim.model.r0 - h))
+    sim.restore(replace(sim.snapshot(), s_os=FLYING))
+    sim.restore(replace(sim.snapshot(), v_o=0.0))
     t_hit = math.sqrt(2.0 * h / G_GRAVITY)
-    r = reference_run(sim, t_hit * 1.002, sample_dt=1e-6)
+    r = sim.reference(t_hit * 1.002, sample_dt=1e-6)
     assert r["events"][0][1:] == ("os", FLYING, CONTACT)
     t_ev, iface, v_imp = r["impacts"][0]
     assert iface == "os"
@@ -133,13 +134,13 @@ def test_undamped_hertz_impact(v_in):
     """Elastic rebound and Hertz's contact time t_c = 2.87 (m²/(r0 E*² v))^(1/5)."""
     sim = _dry_sim(["contact.c_closing=0", "contact.c_opening=0"])
     g0 = 1e-12
-    sim.y_o = sim.model.y_s - sim.model.r0 - g0
-    sim.s_os = FLYING
-    sim.v_o = v_in
+    sim.restore(replace(sim.snapshot(), y_o=sim.model.y_s - sim.model.r0 - g0))
+    sim.restore(replace(sim.snapshot(), s_os=FLYING))
+    sim.restore(replace(sim.snapshot(), v_o=v_in))
     m, r0, e_star = sim.model.m_o, sim.model.r0, sim.model.p_os[P_ESTAR]
     t_c = 2.87 * (m * m / (r0 * e_star**2 * v_in)) ** 0.2
     t_end = 1.3 * t_c
-    r = reference_run(sim, t_end, sample_dt=t_c / 50)
+    r = sim.reference(t_end, sample_dt=t_c / 50)
     ev = r["events"]
     assert [e[1:] for e in ev] == [("os", FLYING, CONTACT), ("os", CONTACT, FLYING)]
     v_imp = r["impacts"][0][2]
@@ -160,10 +161,10 @@ def test_impact_damping_dissipates():
     critical 2 sqrt(k m) ~ 0.05 N s/m of the contact, and the sphere never leaves.
     """
     sim = _dry_sim(["contact.c_opening=1"])
-    sim.y_o = sim.model.y_s - sim.model.r0 - 1e-12
-    sim.s_os = FLYING
-    sim.v_o = 1e-2
-    r = reference_run(sim, 2e-6, sample_dt=1e-7)
+    sim.restore(replace(sim.snapshot(), y_o=sim.model.y_s - sim.model.r0 - 1e-12))
+    sim.restore(replace(sim.snapshot(), s_os=FLYING))
+    sim.restore(replace(sim.snapshot(), v_o=1e-2))
+    r = sim.reference(2e-6, sample_dt=1e-7)
     assert [e[1:] for e in r["events"]] == [("os", FLYING, CONTACT), ("os", CONTACT, FLYING)]
     v_exit = r["final"].v_o - G_GRAVITY * (2e-6 - r["events"][1][0])
     assert 0.0 < -v_exit < 0.999 * r["impacts"][0][2]
@@ -179,9 +180,9 @@ def test_beam_sphere_impact_conserves_energy():
                     "model.residual_flexibility=false", "stage.position=[0.0, 0.0, 0.0]"])
     m = sim.model
     assert m.under_beam(sim.stage.state(0.0)[0])
-    sim.y_o = m.r0 + 1e-12  # y_b = 0 at rest: g_eo = 1e-12 m
-    sim.s_os = FLYING
-    sim.v_o = -1e-2  # towards the beam (−y)
+    sim.restore(replace(sim.snapshot(), y_o=m.r0 + 1e-12))  # y_b = 0 at rest: g_eo = 1e-12 m
+    sim.restore(replace(sim.snapshot(), s_os=FLYING))
+    sim.restore(replace(sim.snapshot(), v_o=-1e-2))  # towards the beam (−y)
     phi_c = sim.geometry["phi_c"]
 
     def energy(st):
@@ -192,7 +193,7 @@ def test_beam_sphere_impact_conserves_energy():
                 + interface_potential(st.s_os, m.y_s - m.r0 - st.y_o, m.p_os))
 
     e0 = energy(sim.snapshot())
-    r = reference_run(sim, 3e-6, sample_dt=1e-7)
+    r = sim.reference(3e-6, sample_dt=1e-7)
     assert [e[1:] for e in r["events"]] == [("eo", FLYING, CONTACT), ("eo", CONTACT, FLYING)]
     fin = r["final"]
     assert fin.v_o > 0.0  # rebounded
@@ -211,7 +212,7 @@ def approached():
 def test_paper_approach(approached):
     sim = approached
     before = sim.snapshot()
-    r = reference_run(sim, 0.0122, rtol=1e-8)
+    r = sim.reference(0.0122, rtol=1e-8)
     assert _same_state(before, sim.snapshot())
     for key in ("y_laser", "y_b", "y_o", "v_o", "g_eo", "g_os", "F_eo", "F_os"):
         assert np.all(np.isfinite(r[key])), key
@@ -224,20 +225,20 @@ def test_paper_approach(approached):
 
 def test_event_cap_raises(approached):
     with pytest.raises(SimulationError, match="too many interface events"):
-        reference_run(approached, 0.0122, rtol=1e-6, max_events=0)
+        approached.reference(0.0122, rtol=1e-6, max_events=0)
 
 
 def test_rejects_what_it_cannot_solve(paper_sim):
     with pytest.raises(ValueError, match="command"):
-        reference_run(paper_sim, 0.013)  # the approach at 0.0121 s falls inside
+        paper_sim.reference(0.013)  # the approach at 0.0121 s falls inside
     sim = Simulator(load_scene("paper_5v"))
     sim.submit(ApproachCommand(x=1e-3, max_speed=1e-3), 0.0)
     sim.advance(1e-6)
     with pytest.raises(ValueError, match="moving in x"):
-        reference_run(sim, 2e-6)
+        sim.reference(2e-6)
     sim = Simulator(load_scene("paper_5v", ["model.air_film='pde'"]))
     with pytest.raises(ValueError, match="pde"):
-        reference_run(sim, 1e-5)
+        sim.reference(1e-5)
 
 
 def test_normalised_rms_error_closed_form():

@@ -1,0 +1,144 @@
+"""The energy balance of the coupled model (a diagnostic, ``solver.energy_balance``).
+
+input = piezo work + stage work; output = change of stored energy + every dissipation + the
+energy released at state transitions. The powers of every term are integrated over each step
+of the default integrator with the third-order quadrature on its nodes 0, γ, 1
+(``solver.tableau``), exact for quadratic power histories. Every dissipative interface force
+is affine in ġ, so its power is (∂F/∂ġ)·ġ²: one force evaluation per interface. SI units.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from micro_osc_sim.interfaces.states import FLYING, P_AIR_FLYING
+from micro_osc_sim.solver.equations import (
+    base_motion,
+    beam_y,
+    drive_moment,
+    endeffector_gap,
+    potential,
+    residual_lag_rates,
+    substrate_gap,
+    total_force,
+)
+from micro_osc_sim.solver.layout import (
+    E_EO,
+    E_OS,
+    E_PIEZO,
+    E_RES,
+    E_STAGE,
+    E_STRUCT,
+    K_AIR_EO,
+    K_AY,
+    K_C,
+    K_FILMS_EO,
+    K_FILMS_OS,
+    K_GRAV,
+    K_MO,
+    K_R0,
+    K_UNDER,
+    K_YS,
+)
+from micro_osc_sim.solver.tableau import B1, B2, B3
+
+
+@njit(cache=True)
+def node_power(t, q, qd, z, f, fslope, y, v, yb, ybd, om_n, b, gam, smat, cst,
+               s_eo, s_os, vi_eo, vi_os, p_eo, p_os, air, dfair, zd, sz, out):
+    """Powers at one instant: out = [piezo, stage, struct, res, D_eo, D_os] (W).
+
+    dfair: the held air-film PDE correction (N), dissipated as air in FLYING.
+    """
+    c = cst[K_C]
+    mp, mpd = drive_moment(cst, t)
+    a_u = cst[K_AY]
+    residual_lag_rates(z, c, mp, mpd, f, fslope, a_u, zd)
+    for j in range(3):
+        sz[j] = smat[j, 0] * zd[0] + smat[j, 1] * zd[1] + smat[j, 2] * zd[2]
+    _, uyd = base_motion(cst, t)
+    bq = 0.0
+    gq = 0.0
+    ds = 0.0
+    for i in range(q.shape[0]):
+        bq += b[i] * qd[i]
+        gq += gam[i] * qd[i]
+        ds += c * om_n[i] * om_n[i] * qd[i] * qd[i]
+    out[0] = mp * (bq + sz[0])
+    out[1] = -a_u * (gq + sz[2]) - f * uyd
+    out[2] = ds
+    out[3] = c * (zd[0] * sz[0] + zd[1] * sz[1] + zd[2] * sz[2]) if c > 0.0 else 0.0
+    r0 = cst[K_R0]
+    # Every dissipative force is affine in ġ (lubrication c ġ, impact damping C_m ġ, air G ġ),
+    # so the dissipated power is (∂F/∂ġ) ġ²: one force evaluation per interface.
+    if cst[K_UNDER] > 0.5:
+        gd = v - ybd
+        _, _, ce = total_force(s_eo, endeffector_gap(y, r0, yb), gd, vi_eo, p_eo, cst[K_FILMS_EO],
+                               cst[K_AIR_EO] > 0.5, air[0], air[1], air[2], air[3])
+        out[4] = ce * gd * gd
+        if s_eo == FLYING:
+            out[4] += dfair * gd  # PDE part of the air film, counted as air
+    else:
+        out[4] = 0.0
+    _, _, co = total_force(s_os, substrate_gap(cst[K_YS], r0, y), -v, vi_os, p_os, cst[K_FILMS_OS],
+                           p_os[P_AIR_FLYING] > 0.5, air[0], air[1], air[2], air[3])
+    out[5] = co * v * v
+
+
+@njit(cache=True)
+def accumulate_energy(energy, h, t0, tg, t1, q0, qd0, z0, qg, qdg, zg, q1, qd1, z1,
+                      f0, fg, f1, sl1, sl2, y0, v0, yg, vg, y1, v1, yb0, ybd0,
+                      om_n, b, gam, phic, resc, smat, cst, s_eo, s_os, vi_eo, vi_os,
+                      p_eo, p_os, air, dfair, reuse0, pw, ew):
+    """Add ∫ power dt over the step for every energy term (3rd-order quadrature).
+
+    pw: (3, 6) powers at t0, tg, t1 (W); with reuse0 row 0 already holds the powers at t0 (the
+    last step's row 2), else it is computed. Row 2 is left for the next step. ew: 6 scratch.
+    """
+    zd = ew[0:3]
+    sz = ew[3:6]
+    if reuse0:
+        for k in range(6):
+            pw[0, k] = pw[2, k]
+    else:
+        node_power(t0, q0, qd0, z0, f0, sl1, y0, v0, yb0, ybd0, om_n, b, gam, smat, cst,
+                   s_eo, s_os, vi_eo, vi_os, p_eo, p_os, air, dfair, zd, sz, pw[0])
+    ybg, ybdg = beam_at(tg, qg, qdg, zg, fg, sl2, phic, resc, cst, zd)
+    node_power(tg, qg, qdg, zg, fg, sl2, yg, vg, ybg, ybdg, om_n, b, gam, smat, cst,
+               s_eo, s_os, vi_eo, vi_os, p_eo, p_os, air, dfair, zd, sz, pw[1])
+    yb1, ybd1 = beam_at(t1, q1, qd1, z1, f1, sl2, phic, resc, cst, zd)
+    node_power(t1, q1, qd1, z1, f1, sl2, y1, v1, yb1, ybd1, om_n, b, gam, smat, cst,
+               s_eo, s_os, vi_eo, vi_os, p_eo, p_os, air, dfair, zd, sz, pw[2])
+    w0, wg, w1 = h * B1, h * B2, h * B3
+    energy[E_PIEZO] += w0 * pw[0, 0] + wg * pw[1, 0] + w1 * pw[2, 0]
+    energy[E_STAGE] += w0 * pw[0, 1] + wg * pw[1, 1] + w1 * pw[2, 1]
+    energy[E_STRUCT] += w0 * pw[0, 2] + wg * pw[1, 2] + w1 * pw[2, 2]
+    energy[E_RES] += w0 * pw[0, 3] + wg * pw[1, 3] + w1 * pw[2, 3]
+    energy[E_EO + s_eo] += w0 * pw[0, 4] + wg * pw[1, 4] + w1 * pw[2, 4]
+    energy[E_OS + s_os] += w0 * pw[0, 5] + wg * pw[1, 5] + w1 * pw[2, 5]
+
+
+@njit(cache=True)
+def beam_at(t, q, qd, z, f, fslope, phic, resc, cst, zd):
+    """(y_b m, ẏ_b m/s) at time t from a beam state and the coupling force there; zd: 3 scratch."""
+    mp, mpd = drive_moment(cst, t)
+    residual_lag_rates(z, cst[K_C], mp, mpd, f, fslope, cst[K_AY], zd)
+    uy, uyd = base_motion(cst, t)
+    return beam_y(uy, phic, q, resc, z), beam_y(uyd, phic, qd, resc, zd)
+
+
+@njit(cache=True)
+def stored_energy(q, qd, z, y_o, v_o, om_n, smat, cst, s_eo, s_os, g_eo, g_os, p_eo, p_os):
+    """Stored energy (J): modal, residual, sphere kinetic + gravity, interface potentials."""
+    e = 0.0
+    for i in range(q.shape[0]):
+        e += 0.5 * (qd[i] * qd[i] + om_n[i] * om_n[i] * q[i] * q[i])
+    er = 0.0
+    for j in range(3):
+        for k in range(3):
+            er += 0.5 * z[j] * smat[j, k] * z[k]
+    es = 0.5 * cst[K_MO] * v_o * v_o - cst[K_MO] * cst[K_GRAV] * y_o
+    ev = potential(s_os, g_os, p_os)
+    if cst[K_UNDER] > 0.5:
+        ev += potential(s_eo, g_eo, p_eo)
+    return e, er, es, ev
