@@ -189,8 +189,3 @@ def load_scene(source: str | Path = DEFAULT_SCENE, overrides: list[str] | None =
         return Scene.model_validate(raw)
     except ValidationError as e:
         raise SceneError(label, format_errors(e)) from None
-
-
-def scene_to_toml_dict(scene: Scene) -> dict:
-    """The scene as plain data (JSON/TOML-able; inf stays float inf) for recording metadata."""
-    return scene.model_dump(mode="python")
