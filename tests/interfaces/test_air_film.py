@@ -37,13 +37,7 @@ OMEGA = 22607.0  # rad/s
 
 CONT = qp_table("continuum")
 SLIP = qp_table("slip")
-
-
-def _bgk_table():
-    try:
-        return qp_table("bgk")
-    except ImportError:  # the BGK module is being added by another engineer
-        return None
+BGK = qp_table("bgk")
 
 
 def _sine_run(table, r, h0, amp, omega, steps_per_period, periods, scheme=SCHEME_TRBDF2):
@@ -224,9 +218,7 @@ def test_qs_table_interpolates_direct_quadrature():
 
 @pytest.mark.parametrize("model", ["slip", "bgk"])
 def test_qs_rarefaction_lowers_squeeze_force(model):
-    table = SLIP if model == "slip" else _bgk_table()
-    if table is None:
-        pytest.skip("BGK flow factor module not available yet")
+    table = {"slip": SLIP, "bgk": BGK}[model]
     for h in (1e-9, 1e-8, 1.4e-7, 1e-6):
         g_c, _ = air_qs_g_direct(h, R0, H_LO, MU_AIR, LAM, *CONT)
         g_r, _ = air_qs_g_direct(h, R0, H_LO, MU_AIR, LAM, *table)
@@ -235,6 +227,12 @@ def test_qs_rarefaction_lowers_squeeze_force(model):
     g_c, _ = air_qs_g_direct(3e-5, R0, H_LO, MU_AIR, LAM, *CONT)
     g_r, _ = air_qs_g_direct(3e-5, R0, H_LO, MU_AIR, LAM, *table)
     assert 0.97 < g_r / g_c < 1.0
+    if model == "bgk":
+        # Slip limit: Q_p -> D/6 + sigma_p, so to first order in lam/h the BGK correction
+        # 1 - G/G_c is sigma_p = 1.0162 (BGK, diffuse walls) times the Maxwell one (1).
+        g_s, _ = air_qs_g_direct(3e-5, R0, H_LO, MU_AIR, LAM, *SLIP)
+        ratio = (1.0 - g_r / g_c) / (1.0 - g_s / g_c)
+        assert ratio == pytest.approx(1.0162, rel=5e-3)
 
 
 def test_qs_force_is_dissipative():
