@@ -19,6 +19,7 @@ from micro_osc_sim.record.recorder import BagRecorder
 NS = 1_000_000_000
 
 
+@pytest.mark.dds
 def test_sigkill_keeps_every_flushed_message(tmp_path):
     bag = tmp_path / "killed.mcap"
     # A free beam for 60 s of simulated time runs far longer than this test waits.

@@ -9,7 +9,8 @@ import time
 
 import pytest
 
-pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
+pytestmark = [pytest.mark.dds,
+              pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")]
 
 
 def test_play_republishes_the_bag(recorded):

@@ -171,6 +171,7 @@ def ros_context(local_domain):
         context.try_shutdown()
 
 
+@pytest.mark.dds
 def test_drive_voltage_publish_subscribe(ros_context):
     """One DriveVoltage goes from a publisher node to a subscriber node over Fast DDS."""
     from rclpy.executors import SingleThreadedExecutor

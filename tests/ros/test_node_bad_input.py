@@ -28,7 +28,8 @@ from micro_osc_sim_msgs.msg import DriveVoltage, StageApproach  # noqa: E402
 from micro_osc_sim.ros import convert  # noqa: E402
 from micro_osc_sim.ros.testing import LaserCollector  # noqa: E402
 
-pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
+pytestmark = [pytest.mark.dds,
+              pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")]
 
 NAN, INF = math.nan, math.inf
 HUGE = 1e300

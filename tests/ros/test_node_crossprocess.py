@@ -29,7 +29,8 @@ rclpy = pytest.importorskip(
 
 from micro_osc_sim.ros.testing import LaserCollector, isolated_env  # noqa: E402
 
-pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
+pytestmark = [pytest.mark.dds,
+              pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")]
 
 F_DRIVE = 3598.015798478478  # Hz
 EXE = Path(sys.executable).parent / "micro-osc-sim"  # .venv/bin/micro-osc-sim

@@ -28,7 +28,8 @@ from micro_osc_sim.errors import SimulationError  # noqa: E402
 from micro_osc_sim.ros import convert  # noqa: E402
 from micro_osc_sim.ros.testing import Harness, LaserCollector, amplitude_at  # noqa: E402
 
-pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
+pytestmark = [pytest.mark.dds,
+              pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")]
 
 F_DRIVE = 3598.015798478478  # Hz (22607 rad/s, the paper's drive)
 A_FREE = 0.2e-6  # m, free steady amplitude at x_c at 5 V (the calibration point)

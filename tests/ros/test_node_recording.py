@@ -21,6 +21,8 @@ pytest.importorskip("rclpy", reason="rclpy not importable: ROS 2 is not installe
 from micro_osc_sim.record.reader import read_bag  # noqa: E402
 from micro_osc_sim.ros.testing import isolated_env  # noqa: E402
 
+pytestmark = pytest.mark.dds
+
 EXE = Path(sys.executable).parent / "micro-osc-sim"
 
 

@@ -84,6 +84,7 @@ linspace = { start = 2.0, stop = 12.0, num = 6 }
 """
 
 
+@pytest.mark.dds
 def test_killed_sweep_resumes_without_recomputing(tmp_path):
     spec_file = tmp_path / "resume.toml"
     spec_file.write_text(SPEC_TOML)
