@@ -2,6 +2,7 @@
 clearly, a few random command sequences, and checks that the harness itself detects hangs,
 crashes, NaNs and foreign exceptions (so that a green stress run means something)."""
 
+import dataclasses
 import math
 import os
 import signal
@@ -117,15 +118,33 @@ def test_helpers_closed_forms():
     assert math.isinf(travelled(math.inf, 1e-3))
 
 
-def test_energy_bound_follows_the_global_error_of_the_tolerance():
-    assert energy_bound(1e-8) == ENERGY_TOL
-    assert energy_bound(8e-5) == ENERGY_TOL
-    assert energy_bound(1e-4) == pytest.approx(5.0 * 1e-4 ** (2 / 3))  # 1.08e-2
-    assert energy_bound(1e-1) / energy_bound(1e-4) == pytest.approx(100.0)  # (1e3)^(2/3)
-
-
 # An undamped beam (its only energy flow is the contact's) at rtol 0.1: residual ≈ −0.35.
 LOOSE = {"V_amp": 40.0, "C": 0.0, "rtol": 0.1}
+
+
+def test_measured_energy_residual_respects_the_bound_and_shrinks_with_rtol():
+    """The stress tier's energy_bound against measured runs of a contact scene.
+
+    LOOSE's scene (approach at 0.1 ms, 1 ms of impacts, solver.energy_balance on) at rtol
+    1e-1, 1e-2, 1e-3, each run once (no convergence rerun). The residual is a global
+    integration error, O(rtol^(2/3)): 4.6× per decade predicted; measured −0.35, −0.038,
+    −5.7e-3 (9×, 7×). A residual that did not follow the tolerance would break the
+    shrink checks; one larger than the stress tier accepts would break the bound.
+    """
+    res = {}
+    for rtol in (1e-1, 1e-2, 1e-3):
+        case = dataclasses.replace(case_from_params({**LOOSE, "rtol": rtol}), energy_check=False)
+        assert "solver.energy_balance=true" in case.overrides
+        r = execute(case)
+        assert r["outcome"] == "completed", r["detail"]
+        assert r["transitions"] >= 2  # the end-effector met the sphere: contact energy flows
+        res[rtol] = abs(r["energy_residual"])
+        assert res[rtol] <= energy_bound(rtol), (rtol, res[rtol])
+    # The tolerance term of the bound is what admits the loose runs: above the fixed ENERGY_TOL.
+    assert res[1e-1] > ENERGY_TOL and res[1e-2] > ENERGY_TOL
+    # Shrinks with the tolerance: at least half the rtol^(2/3) rate per decade.
+    per_decade = 10.0 ** (2.0 / 3.0) / 2.0
+    assert res[1e-2] < res[1e-1] / per_decade and res[1e-3] < res[1e-2] / per_decade, res
 
 
 def test_loose_tolerance_residual_passes_by_converging():
