@@ -2,9 +2,11 @@
 
 See docs/reference_solver.md.
 
-Never against the project's own coupled integrator: the free beam is compared with the exact
-modal propagation (``Simulator.advance`` in free flight), the sphere with free fall and Hertz's
-impact solution.
+The closed-form checks never use the project's own coupled integrator: the free beam is compared
+with the exact modal propagation (``Simulator.advance`` in free flight), the sphere with free
+fall and Hertz's impact solution. Once those hold, ``test_paper_approach`` checks that the two
+independent integrators (SciPy's Radau here, the default TR-BDF2 with its own event location)
+agree on the paper's approach.
 """
 
 from __future__ import annotations
@@ -200,31 +202,59 @@ def test_beam_sphere_impact_conserves_energy():
     assert abs(energy(fin) - e0) < 1e-8 * 0.5 * m.m_o * 1e-4
 
 
+T_APPROACH = 0.0121  # s: paper_5v's approach command (the stage jumps the sphere under the beam)
+APPROACH = ["laser.sample_rate=1e6"]  # 1 µs samples: the impacts are a few µs apart
+
+
 @pytest.fixture(scope="module")
 def approached():
-    sim = Simulator(load_scene("paper_5v"))
-    sim.advance(0.0121)  # the approach command is applied at t = 0.0121 s
+    sim = Simulator(load_scene("paper_5v", APPROACH))
+    sim.advance(T_APPROACH)  # the approach command is applied at t = 0.0121 s
     assert sim.model.under_beam(sim.stage.state(sim.t)[0])
     return sim
 
 
 def test_paper_approach(approached):
+    """Reference vs the default integrator (adaptive, rtol 1e-8) over 0.4 ms after the approach.
+
+    Both start from the same state (free flight to the approach is exact in either). The window
+    holds six interface transitions: eo bridge and contact, the sphere lifted off the substrate
+    (os DIVING, FLYING), eo lift-off and a second contact. Stated tolerances (measured in
+    brackets): laser and y_o normalised RMS error (docs/error.md) ≤ 1e-4 (2e-6, 1e-5); the same
+    transitions, at the same times within 0.1 µs (5 ns); impact speeds within 1e-3 (relative).
+    """
     sim = approached
+    t_end = T_APPROACH + 4e-4
     before = sim.snapshot()
-    r = reference_run(sim, 0.0122, rtol=1e-8)
+    r = reference_run(sim, t_end, rtol=1e-8)
     assert _same_state(before, sim.snapshot())
     for key in ("y_laser", "y_b", "y_o", "v_o", "g_eo", "g_os", "F_eo", "F_os"):
         assert np.all(np.isfinite(r[key])), key
-    assert len(r["t"]) >= 10 and r["t"][0] > sim.t and r["t"][-1] <= 0.0122
-    eo = [e for e in r["events"] if e[1] == "eo"]
-    assert len(eo) >= 1
-    assert all(v > 0.0 for _, _, v in r["impacts"])  # real impacts close the gap
-    assert r["nfev"] > 0 and r["wall_s"] > 0.0
+    default = Simulator(load_scene("paper_5v", [*APPROACH, "solver.rtol=1e-8"]))
+    default.advance(T_APPROACH)
+    s = default.advance(t_end)
+    keep = s.t > T_APPROACH  # the reference samples strictly after sim.t
+    np.testing.assert_array_equal(s.t[keep], r["t"])
+    assert len(r["t"]) == 400
+    assert np.ptp(r["y_o"]) > 1e-7  # the sphere really moved (0.74 µm)
+    assert normalised_rms_error(s.y_laser[keep], r["y_laser"]) <= 1e-4
+    assert normalised_rms_error(s.y_o[keep], r["y_o"]) <= 1e-4
+    ours = [e for e in default.events if e.kind == "interface" and e.t > T_APPROACH]
+    states = ("FLYING", "DIVING", "CONTACT")
+    assert [(e.detail["interface"], e.detail["to"]) for e in ours] == \
+        [(i, states[new]) for _, i, _, new in r["events"]]
+    assert len(ours) >= 6 and {e.detail["interface"] for e in ours} == {"eo", "os"}
+    np.testing.assert_allclose([e.t for e in ours], [e[0] for e in r["events"]], rtol=0,
+                               atol=1e-7)
+    v_ours = [e.detail["closing_velocity"] for e in ours if e.detail["to"] == "CONTACT"]
+    v_ref = [v for _, _, v in r["impacts"]]
+    assert len(v_ref) >= 2 and all(v > 0.0 for v in v_ref)  # real impacts close the gap
+    np.testing.assert_allclose(v_ours, v_ref, rtol=1e-3)
 
 
 def test_event_cap_raises(approached):
     with pytest.raises(SimulationError, match="too many interface events"):
-        reference_run(approached, 0.0122, rtol=1e-6, max_events=0)
+        reference_run(approached, T_APPROACH + 1e-4, rtol=1e-6, max_events=0)
 
 
 def test_rejects_what_it_cannot_solve(paper_sim):
