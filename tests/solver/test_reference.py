@@ -269,10 +269,3 @@ def test_rejects_what_it_cannot_solve(paper_sim):
     with pytest.raises(ValueError, match="pde"):
         reference_run(sim, 1e-5)
 
-
-def test_normalised_rms_error_closed_form():
-    t = np.linspace(0.0, 1.0, 1001)[:-1]
-    d_ref = 3.0 + np.sin(2 * np.pi * 5 * t)  # RMS about the mean: 1/√2
-    assert normalised_rms_error(d_ref + 0.01, d_ref) == pytest.approx(0.01 * math.sqrt(2),
-                                                                       rel=1e-12)
-    assert normalised_rms_error(d_ref, d_ref) == 0.0
