@@ -1,9 +1,11 @@
 """Stress tier, slow part (``-m slow``): every grid extreme, ≥ 1000 random scenes and command
 sequences, and a 1 s run at 20 V in contact with the energy residual tracked.
 
-Cases that fail today are findings for the simulator's owner (docs/benchmarks.md, "Stress");
-they are marked xfail (not strict) in the grid so that the tier shows them and turns XPASS
-when they are fixed. The random tests assert, so a failure is shrunk to a minimal example.
+Every grid case has one expected outcome: ``completed``, or for the cases listed in
+GRID_ERRORS a clear SimulationError with the stated reason (a pass of the tier, but a case that
+should complete must not pass by raising one). No grid case fails today (docs/benchmarks.md,
+"Stress"): a new failure fails the test, and a listed case that starts completing fails it too
+(update GRID_ERRORS). The random tests assert, so a failure is shrunk to a minimal example.
 """
 
 import math
@@ -23,26 +25,39 @@ from tests.stress.strategies import commands, scene_params
 
 pytestmark = pytest.mark.slow
 
-# Grid labels that fail today (see docs/benchmarks.md): C = 0 with the residual correction on;
-# the energy balance when an interface starts in deep penetration (stage moved or teleported
-# into the sphere, or the sphere entering under a 150 V beam).
-KNOWN = ("C=0.0 @", "approach y at", "approach y_press at", "approach z at 1e-06 m/s @150V",
-         "approach z at 0.0001 m/s @150V", "approach z at 0.01 m/s @150V",
-         "approach z at 1.0 m/s @150V")
+UNSTABLE = "the fixed-step method went unstable"
+OVERLAP = "the sphere came under the end-effector already overlapping it"
+# Labels whose run ends in a SimulationError, and the reason it must name (measured: the other
+# 121 of the 142 cases complete).
+GRID_ERRORS = {
+    # The paper's explicit-contact step and those near it blow up (docs/benchmarks.md, finding 3).
+    **{f"fixed dt={dt} @{v}V": UNSTABLE for dt in (5e-7, 2e-7, 1e-7) for v in (5, 150)},
+    "fixed dt=5e-08 @150V": UNSTABLE,
+    # 150 V swings the contact point by ~6 µm: a sphere moved sideways under it at a finite speed
+    # meets the beam's flank, which the 1D contact cannot resolve (the jump at inf completes).
+    **{f"approach z at {sp} m/s @150V": OVERLAP for sp in (1e-6, 1e-4, 1e-2, 1.0)},
+    # approach_setup starts the stage 1 µm (+ travel) above the paper's clearance whatever the
+    # drive, which is inside the 150 V swing: these stop at t = 0, before their approach.
+    **{f"approach {m} at {sp} m/s @150V": OVERLAP
+       for m in ("y", "y_press") for sp in (1e-6, 1e-4, 1e-2, 1.0, math.inf)},
+}
 GRID = grid_cases()
 
 
-def _mark(case):
-    known = any(case.label.startswith(k) for k in KNOWN)
-    return pytest.param(case, id=case.label,
-                        marks=[pytest.mark.xfail(reason="stress finding", strict=False)]
-                        if known else [])
+def test_grid_errors_name_grid_cases():
+    assert set(GRID_ERRORS) <= {c.label for c in GRID}
 
 
-@pytest.mark.parametrize("case", [_mark(c) for c in GRID])
+@pytest.mark.parametrize("case", GRID, ids=[c.label for c in GRID])
 def test_grid(case):
     r = run_case(case)
-    assert r["passed"], (r["outcome"], r["detail"], case.repro())
+    why = GRID_ERRORS.get(case.label)
+    if why is None:
+        assert r["outcome"] == "completed", (r["outcome"], r["detail"], case.repro())
+    else:
+        assert r["outcome"] == "simulation_error" and why in r["detail"], \
+            (r["outcome"], r["detail"], case.repro())
+    assert r["passed"]
 
 
 def _slow(n):
