@@ -27,6 +27,8 @@ from std_srvs.srv import SetBool, Trigger  # noqa: E402
 from micro_osc_sim.errors import SimulationError  # noqa: E402
 from micro_osc_sim.ros import convert  # noqa: E402
 from micro_osc_sim.ros.testing import Harness, LaserCollector, amplitude_at  # noqa: E402
+from micro_osc_sim.scene.load import load_scene  # noqa: E402
+from micro_osc_sim.simulator import Simulator  # noqa: E402
 
 pytestmark = [pytest.mark.dds,
               pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")]
@@ -181,18 +183,60 @@ def test_simulation_error_pauses_then_reset_recovers(ros, monkeypatch):
 
 
 def test_real_time_factor_paces_and_reports(ros):
-    """real_time_factor 0.5 on free_beam: ~0.5 s simulated per wall second, 37 samples/message."""
-    node = ros.make_node("free_beam", real_time_factor=0.5, **{"laser.samples_per_message": 37})
+    """real_time_factor 0.5 on free_beam for 1 s of simulation time, 37 samples/message.
+
+    No wall-time window: held — every /clock the tester receives is at most 0.5 × the wall
+    time since the resume (the pacer's target line; advance_to stops on it), while a bare
+    Simulator measured here runs the same span more than twice as fast as requested, so an
+    unpaced node would cross the line. Reported — the last real-time diagnostic while running
+    gives the factor the tester measures from the /clock stream over the second before it
+    (10 %), and says "keeping up" only when that rate is at least 0.9 × 0.5 (a loaded machine
+    may fall behind: then it must say so).
+    """
+    rtf, span = 0.5, 1.0  # –, s of simulation time
+    sim = Simulator(load_scene("free_beam"))
+    w = time.monotonic()
+    sim.advance(span)
+    bare = span / (time.monotonic() - w)
+    assert bare > 2.0 * rtf, f"bare free_beam at {bare:.3g}× real time: pacing cannot show"
+
+    node = ros.make_node("free_beam", real_time_factor=rtf, pause_at_time=span,
+                         **{"laser.samples_per_message": 37})
     laser = LaserCollector(ros.tester)
-    diags = _collect(ros, DiagnosticArray, "/diagnostics", 10)
-    assert ros.matched(laser.sub)
-    node.set_paused(False)
+    clocks: list[tuple[float, float]] = []  # (wall s at arrival, simulation s)
+    clock_sub = ros.tester.create_subscription(
+        Clock, "/clock", lambda m: clocks.append((time.monotonic(), convert.stamp_ns(m.clock) * 1e-9)),
+        1000)
+    diags: list[tuple[float, DiagnosticStatus]] = []  # (wall s at arrival, real-time status)
+    ros.tester.create_subscription(DiagnosticArray, "/diagnostics", lambda a: diags.extend(
+        (time.monotonic(), st) for st in a.status if st.name.endswith("real-time")), 100)
+    assert ros.matched(laser.sub, clock_sub)
     w0 = time.monotonic()
-    ros.spin_until(lambda: False, 1.2)
-    rtf = node.bridge.t / (time.monotonic() - w0)
-    assert 0.35 < rtf <= 0.55
-    _drain(ros, node, laser)
+    node.set_paused(False)
+    assert ros.spin_until(lambda: not node.running, 60.0)  # paused at pause_at_time
+    assert node.bridge.t == span
+    assert ros.spin_until(lambda: laser.n_samples >= node.bridge.samples_out
+                          and clocks and clocks[-1][1] == span, 10.0)
     assert laser.gaps() == [] and laser.n_samples == node.bridge.samples_out
     assert {len(b) for b in laser.blocks[:-1]} == {37}
-    rt = [s for a in diags for s in a.status if s.name.endswith("real-time")]
-    assert rt and any(kv.key == "achieved_rtf" for kv in rt[-1].values)
+
+    # Held to the requested factor.
+    assert all(t <= rtf * (w - w0) + 1e-9 for w, t in clocks), \
+        max(t - rtf * (w - w0) for w, t in clocks)
+
+    # Reported as measured.
+    def value(st, key):
+        return next(kv.value for kv in st.values if kv.key == key)
+
+    running = [(w, st) for w, st in diags if value(st, "paused") == "False"
+               and math.isfinite(float(value(st, "achieved_rtf"))) and w > w0 + 1.0]
+    assert running, "no real-time diagnostic a second into the run"
+    w_d, st = running[-1]
+    assert float(value(st, "requested_rtf")) == rtf
+    window = [(w, t) for w, t in clocks if w_d - 1.0 <= w <= w_d]
+    measured = (window[-1][1] - window[0][1]) / (window[-1][0] - window[0][0])
+    assert float(value(st, "achieved_rtf")) == pytest.approx(measured, rel=0.1)
+    if st.level == DiagnosticStatus.OK:
+        assert "keeping up" in st.message and measured >= 0.9 * rtf, (st.message, measured)
+    else:
+        assert "cannot keep up" in st.message and measured < rtf, (st.message, measured)
