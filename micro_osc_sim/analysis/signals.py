@@ -8,13 +8,17 @@ import numpy as np
 def normalised_rms_error(d: np.ndarray, d_ref: np.ndarray) -> float:
     """The project's error of a laser signal: RMS(d − d_ref) / RMS(d_ref − mean(d_ref)).
 
-    Dimensionless; both signals on the same sample times. Normalising by the reference's AC
-    RMS makes it independent of the meter's zero and of the signal's absolute offset.
+    Dimensionless; both signals on the same sample times (same shape, else ValueError).
+    Normalising by the reference's AC RMS makes it independent of the meter's zero and of the
+    signal's absolute offset. A flat reference gives 0 for an identical signal, else inf.
     """
     d = np.asarray(d, float)
     d_ref = np.asarray(d_ref, float)
-    ac = np.sqrt(np.mean((d_ref - d_ref.mean()) ** 2))
-    return float(np.sqrt(np.mean((d - d_ref) ** 2)) / ac) if ac > 0 else float("nan")
+    if d.shape != d_ref.shape:
+        raise ValueError(f"normalised_rms_error: shapes differ {d.shape} vs {d_ref.shape}")
+    num = float(np.sqrt(np.mean((d - d_ref) ** 2)))
+    ac = float(np.sqrt(np.mean((d_ref - d_ref.mean()) ** 2)))
+    return num / ac if ac > 0.0 else (0.0 if num == 0.0 else float("inf"))
 
 
 def lockin_amplitude(t: np.ndarray, y: np.ndarray, omega: float) -> float:
