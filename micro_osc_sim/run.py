@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from micro_osc_sim.record.convert import OBJECT_STATE_RATE, SAMPLES_PER_MESSAGE
+from micro_osc_sim.outputs import OBJECT_STATE_RATE, SAMPLES_PER_MESSAGE, advance_step
 from micro_osc_sim.scene.load import load_scene
 
 
@@ -102,7 +102,8 @@ def run_scene(source: str, overrides: list[str], duration: float | None = None,
     md = recording_metadata(scene, "micro-osc-sim run", {
         "duration_s": repr(T), "samples_per_message": samples_per_message,
         "object_state_rate_hz": repr(float(object_state_rate)),
-        "advance_step_s": repr(1.0 / object_state_rate), "scripted_commands": "on_topics",
+        "advance_step_s": repr(advance_step(scene.laser.sample_rate, object_state_rate)),
+        "scripted_commands": "on_topics",
         "flush_interval_s": repr(float(flush_interval)), "flush_clock": flush_clock})
 
     def on_flush(n, t_ns):
@@ -161,8 +162,8 @@ def run_scene(source: str, overrides: list[str], duration: float | None = None,
     print(f"integrator      {c[0]} steps, {c[1]} rejected, {c[2]} Newton iterations")
     if c[0] and scene.solver.energy_balance:
         print(f"energy residual {sim.energy_report()['residual']:.3e} of the input work")
-    print(f"events          {len(sim.events)}: "
-          + ", ".join(f"{e.kind}@{e.t:.6g}s" for e in sim.events[:8]))
+    print(f"events          {len(res.events)}: "
+          + ", ".join(f"{e.kind}@{e.t:.6g}s" for e in res.events[:8]))
     if rec.error is None:
         print(f"wrote           {out} ({rec.count} messages) and {png_note}")
     else:

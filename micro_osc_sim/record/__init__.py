@@ -1,7 +1,8 @@
 """Recording and replay: rosbag2-compatible MCAP bags, rerun streams, resim, plots.
 
 The node and ``run`` both write through ``BagRecorder.write_message(topic, msg, sim_time_ns)``
-(rclpy messages or field dicts) with messages built by ``convert``; docs/recording.md
+(rclpy messages or field dicts) with messages built by ``micro_osc_sim.outputs``;
+docs/recording.md
 describes the layout, topics, metadata and crash semantics.
 """
 

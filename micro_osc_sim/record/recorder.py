@@ -28,6 +28,7 @@ import weakref
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 
@@ -202,6 +203,9 @@ class BagRecorder:
                 raise TypeError(f"{type(msg).__name__} is not a dict and rclpy is not "
                                 f"importable to serialize it")
             return self._serialize(msg)
+        if any(isinstance(v, np.ndarray) for v in msg.values()):
+            # outputs.Outputs hands over LaserDisplacement.displacement as a numpy array.
+            msg = {k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in msg.items()}
         enc = self._encoders.get(type_name)
         if enc is None:
             from mcap_ros2._dynamic import serialize_dynamic

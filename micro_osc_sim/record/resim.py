@@ -2,14 +2,17 @@
 
 The scene comes from the bag's metadata (JSON, as loaded with overrides); the commands from
 /drive_voltage and /stage/approach, each applied at max(header.stamp, log time). A bag
-written by ``run`` (metadata scripted_commands = on_topics) has the scene's drive/approach
-script on those topics, so the script is not applied twice; for other bags (the node) the
-scene's script runs as well. Stepping, samples per message and object-state rate are taken
-from the metadata, so a ``run`` bag re-simulates bit for bit on the same machine.
+written by ``run`` or by the node (metadata scripted_commands = on_topics) has the scene's
+drive/approach script on those topics, so the script is not applied twice; for older node
+bags (no such key) the scene's script runs as well. Stepping (advance_step_s), samples per
+message and object-state rate are taken from the metadata, so a ``run`` bag, and a node bag
+recorded without pause/resume, reset, zero_laser or parameter changes, re-simulate bit for
+bit on the same machine.
 
 Per topic: message counts and, per numeric field, the largest |recorded - new| (SI units;
-arrays elementwise; NaN equals NaN). /diagnostics is compared on its simulation-only values
-(convert.DETERMINISTIC_DIAG_KEYS), not on wall time or real-time factor.
+arrays elementwise; NaN equals NaN). /diagnostics is compared on its simulation-only content
+(``outputs.diagnostics_summary``: stamp, levels, DETERMINISTIC_DIAG_KEYS), not on wall time
+or real-time factor.
 """
 
 from __future__ import annotations
@@ -20,11 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from micro_osc_sim.record.convert import (
-    DETERMINISTIC_DIAG_KEYS,
-    OBJECT_STATE_RATE,
-    SAMPLES_PER_MESSAGE,
-)
+from micro_osc_sim.outputs import OBJECT_STATE_RATE, SAMPLES_PER_MESSAGE, diagnostics_summary
 from micro_osc_sim.record.msgdefs import COMMAND_TOPICS, OUTPUT_TOPICS
 from micro_osc_sim.record.reader import Bag, fields, read_bag
 from micro_osc_sim.record.session import MemorySink, scripted_commands, simulate
@@ -43,14 +42,14 @@ def recorded_commands(bag: Bag) -> list[tuple[float, object]]:
     for m in bag.messages:
         if m.topic == "/drive_voltage":
             d = m.msg
-            out.append((_t_of(m), DriveCommand(amplitude=d.amplitude_v,
-                                               frequency=d.frequency_hz, phase=d.phase_rad,
-                                               enabled=d.enabled)))
+            out.append((_t_of(m), DriveCommand.model_construct(
+                amplitude=d.amplitude_v, frequency=d.frequency_hz, phase=d.phase_rad,
+                enabled=d.enabled)))
         elif m.topic == "/stage/approach":
             a = m.msg
-            out.append((_t_of(m), ApproachCommand(x=a.target.x, y=a.target.y, z=a.target.z,
-                                                  max_speed=a.max_speed,
-                                                  relative=a.relative)))
+            out.append((_t_of(m), ApproachCommand.model_construct(
+                x=a.target.x, y=a.target.y, z=a.target.z, max_speed=a.max_speed,
+                relative=a.relative)))
     return sorted(out, key=lambda c: c[0])
 
 
@@ -73,15 +72,6 @@ def _flatten(obj, prefix: str = "") -> dict[str, object]:
     return out
 
 
-def _diag_flat(msg: dict) -> dict[str, object]:
-    """Header stamp and the simulation-only values of a DiagnosticArray."""
-    out = {f"header.stamp.{k}": v for k, v in msg["header"]["stamp"].items()}
-    for i, st in enumerate(msg["status"]):
-        out[f"status[{i}].level"] = st["level"]
-        for kv in st["values"]:
-            if kv["key"] in DETERMINISTIC_DIAG_KEYS:
-                out[f"status[{i}].{kv['key']}"] = float(kv["value"])
-    return out
 
 
 def _absdiff(a, b) -> float:
@@ -113,10 +103,13 @@ def compare(recorded: dict[str, list[tuple[dict, int]]], new: dict[str, list[tup
         fscale: dict[str, float] = {"log_time": 0.0}
         other: dict[str, int] = {}
         for (ma, ta), (mb, tb) in zip(ra, nb, strict=False):
-            fa = _diag_flat(ma) if topic == "/diagnostics" else _flatten(ma)
-            fb = _diag_flat(mb) if topic == "/diagnostics" else _flatten(mb)
+            diag = topic == "/diagnostics"
+            fa = diagnostics_summary(ma) if diag else _flatten(ma)
+            fb = diagnostics_summary(mb) if diag else _flatten(mb)
             fmax["log_time"] = max(fmax["log_time"], abs(ta - tb) * 1e-9)
-            for k in sorted(set(fa) | set(fb)):
+            # /diagnostics: the simulation-only values the recorded message has (an older
+            # bag's layout has fewer).
+            for k in sorted(set(fa) if diag else set(fa) | set(fb)):
                 va, vb = fa.get(k), fb.get(k)
                 numeric = all(isinstance(v, (int, float, np.ndarray)) and not isinstance(v, str)
                               for v in (va, vb))
@@ -149,8 +142,9 @@ def resim(path: str | Path, atol: float = 0.0, rtol: float = 0.0) -> dict:
         duration = max((m.log_time for m in bag.messages), default=0) / 1e9
     spm = int(info.get("samples_per_message", SAMPLES_PER_MESSAGE))
     rate = float(info.get("object_state_rate_hz", OBJECT_STATE_RATE))
+    step = float(info["advance_step_s"]) if "advance_step_s" in info else None
     sink = MemorySink()
-    res = simulate(scene, cmds, sink, duration, spm, rate, keep_laser=False)
+    res = simulate(scene, cmds, sink, duration, spm, rate, keep_laser=False, advance_step=step)
     topics = OUTPUT_TOPICS + COMMAND_TOPICS
     rec = {t: [(fields(m.msg), m.log_time) for m in bag.messages if m.topic == t]
            for t in topics}

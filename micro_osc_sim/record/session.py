@@ -1,50 +1,38 @@
-"""One recorded simulation: advance in fixed steps, apply timed commands, emit every topic.
+"""One recorded simulation: advance on the grid, apply timed commands, emit every topic.
 
-Used by ``run`` (commands from the scene's script) and ``resim`` (commands from a bag), so
-both step the simulator identically: boundaries at k·step (step = 1 / object_state_rate, s)
-and at each command's time, where the command is written to its topic, then submitted and
-applied. Same scene + same commands + same step -> bit-identical outputs on one machine.
+Used by ``run`` (commands from the scene's script), ``resim`` (commands from a bag) and
+recorded sweeps, so all step the simulator identically: boundaries at j·step (step = one
+object-state period, ``outputs.advance_step``) and at each command's time, where the command
+is checked, applied and written to its topic. Same scene + same commands + same step ->
+bit-identical outputs on one machine; a node that records steps on the same grid.
 
-The scene's drive/approach commands are taken out of the Simulator's scene and fed through
-here instead (zero_laser commands, which have no topic, stay in the scene).
+The stepping, the command path and the conversion to messages are
+``micro_osc_sim.session.SimSession`` and ``micro_osc_sim.outputs`` (shared with the node);
+this module only loops, writes to the sink and collects the laser trace.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from micro_osc_sim.errors import SimulationError
-from micro_osc_sim.record.convert import (
-    DIAG_ERROR,
+from micro_osc_sim.outputs import (
     DIAG_OK,
     DIAG_WARN,
     OBJECT_STATE_RATE,
     SAMPLES_PER_MESSAGE,
-    SampleConverter,
-    approach_fields,
-    diagnostics_fields,
-    drive_fields,
-    to_ns,
+    grid_after,
 )
-from micro_osc_sim.scene.schema import ApproachCommand, DriveCommand
-from micro_osc_sim.simulator import CommandError, Simulator
-
-DIAG_PERIOD = 1.0  # s of simulation time between /diagnostics messages
-
-
-def scripted_commands(scene) -> list[tuple[float, object]]:
-    """(t s, DriveCommand | ApproachCommand) of the scene's script, in order."""
-    return [(c.t, c.drive or c.approach) for c in scene.commands
-            if c.drive is not None or c.approach is not None]
-
-
-def scene_without_topic_commands(scene):
-    """The scene with only its zero_laser commands left (the others go through topics)."""
-    return scene.model_copy(update={"commands": [c for c in scene.commands if c.zero_laser]})
+from micro_osc_sim.samples import Event
+from micro_osc_sim.session import (  # noqa: F401 (re-exported)
+    SimSession,
+    scene_without_topic_commands,
+    scripted_commands,
+)
+from micro_osc_sim.simulator import Simulator
 
 
 class MemorySink:
@@ -60,7 +48,7 @@ class MemorySink:
 
 @dataclass
 class RunResult:
-    """What a recorded run produced: the simulator (events, counts), laser trace, timings."""
+    """What a recorded run produced: the simulator (counts), laser trace, events, timings."""
 
     sim: Simulator
     t: np.ndarray
@@ -69,123 +57,60 @@ class RunResult:
     interrupted: bool = False
     error: SimulationError | None = None
     rejected: list[str] = field(default_factory=list)
-
-
-def _command_message(sim: Simulator, t: float, action) -> tuple[str, dict, object]:
-    """(topic, fields, action to submit) for a command at t; absolute omitted axes are filled
-    with the stage position now (the message has no 'unchanged' value)."""
-    if isinstance(action, DriveCommand):
-        return ("/drive_voltage", drive_fields(t, action.amplitude, action.frequency,
-                                               action.phase, action.enabled), action)
-    pos = sim.stage.state(sim.t)[0]
-    vals = [getattr(action, a) for a in "xyz"]
-    if action.relative:
-        tgt = [0.0 if v is None else v for v in vals]
-    else:
-        tgt = [float(pos[k]) if v is None else v for k, v in enumerate(vals)]
-    full = ApproachCommand(x=tgt[0], y=tgt[1], z=tgt[2], max_speed=action.max_speed,
-                           relative=action.relative)
-    return ("/stage/approach", approach_fields(t, tgt, action.max_speed, action.relative), full)
+    events: list[Event] = field(default_factory=list)
 
 
 def simulate(scene, commands: list[tuple[float, object]], sink, duration: float | None = None,
              samples_per_message: int = SAMPLES_PER_MESSAGE,
              object_state_rate: float = OBJECT_STATE_RATE, on_chunk=None,
-             keep_laser: bool = True) -> RunResult:
+             keep_laser: bool = True, advance_step: float | None = None) -> RunResult:
     """Run ``scene`` (its drive/approach script replaced by ``commands``) and write every topic.
 
-    sink.write_message(topic, fields, t_ns) receives messages in time order. on_chunk(sim,
-    samples, wall) is called after each step (progress bar, rerun). KeyboardInterrupt and
-    SimulationError end the run early; the result says which.
+    Steps on the grid of ``micro_osc_sim.session.SimSession`` (lockstep; advance_step s,
+    default one object-state period). sink.write_message(topic, fields, t_ns) receives
+    messages in time order. on_chunk(sim, samples, wall) is called after each step (progress
+    bar, rerun). KeyboardInterrupt and SimulationError end the run early; the result says which.
     """
     T = scene.duration if duration is None else float(duration)
-    sim = Simulator(scene_without_topic_commands(scene))
-    conv = SampleConverter(scene.laser.sample_rate, scene.sphere.mass, scene.sphere.present,
-                           samples_per_message, object_state_rate)
-    step = 1.0 / object_state_rate
-    # Times snapped to whole ns, the resolution of a message stamp, so that a bag's commands
-    # re-simulate exactly; sorted stably: same-time commands keep their order.
-    queue = sorted(((to_ns(t) / 1e9, a) for t, a in commands), key=lambda c: c[0])
+    ses = SimSession(scene, samples_per_message, object_state_rate, commands=commands,
+                     lockstep=True, advance_step=advance_step)
+    sim = ses.sim
     res = RunResult(sim, np.empty(0), np.empty(0), 0.0)
     t_parts: list[np.ndarray] = []
     l_parts: list[np.ndarray] = []
-    n_rejected = 0
-    n_events = 0
-    next_diag = DIAG_PERIOD
-    k = 1
-    t0 = time.perf_counter()
-
-    last_ns = [0]
+    last_ns = 0
 
     def emit(msgs):
         # Log times never go back in the file (the last laser block may end before a
         # command at the very end of the run).
-        msgs.sort(key=lambda m: m[2])
+        nonlocal last_ns
         for topic, fields, t_ns in msgs:
-            last_ns[0] = max(last_ns[0], t_ns)
-            sink.write_message(topic, fields, last_ns[0])
+            last_ns = max(last_ns, t_ns)
+            sink.write_message(topic, fields, last_ns)
 
+    t0 = time.perf_counter()
+    ses.wall0 = t0
     try:
         while True:
-            msgs: list[tuple[str, dict, int]] = []
-            # Commands due now: to their topic, then into the simulator, applied at once.
-            while queue and queue[0][0] <= sim.t:
-                t_c, action = queue.pop(0)
-                try:
-                    topic, fields, full = _command_message(sim, sim.t, action)
-                    msgs.append((topic, fields, to_ns(sim.t)))
-                    sim.submit(full, sim.t)
-                    sim.advance(sim.t)
-                except CommandError as e:
-                    n_rejected += 1
-                    res.rejected.append(str(e))
-                    msgs.append(("/diagnostics", diagnostics_fields(
-                        sim.t, time.perf_counter() - t0, sim.counts, n_rejected, DIAG_WARN,
-                        f"rejected command: {e}"), to_ns(sim.t)))
-            if sim.t >= T:
-                emit(msgs)
-                break
-            t_next = min(k * step, T)
-            if queue and queue[0][0] < t_next:
-                t_next = max(queue[0][0], sim.t)
-            s = sim.advance(t_next)
-            if t_next >= k * step:
-                k += 1
-            msgs.extend(conv.convert(s, sim.stage.moving))
-            if keep_laser:
+            out = ses.advance_to(min(grid_after(sim.t, ses.step), T))
+            emit(out.messages)
+            s = out.samples
+            res.rejected.extend(out.rejections)
+            res.events.extend(s.events)
+            if keep_laser and len(s):
                 t_parts.append(s.t)
                 l_parts.append(s.laser)
-            for e in sim.events[n_events:]:
-                if e.kind == "rejected":
-                    n_rejected += 1
-                    reason = e.detail.get("reason", "")
-                    res.rejected.append(reason)
-                    msgs.append(("/diagnostics", diagnostics_fields(
-                        e.t, time.perf_counter() - t0, sim.counts, n_rejected, DIAG_WARN,
-                        f"rejected command: {reason}"), to_ns(e.t)))
-            n_events = len(sim.events)
-            wall = time.perf_counter() - t0
-            if sim.t >= next_diag - 1e-12:
-                msgs.append(("/diagnostics", diagnostics_fields(sim.t, wall, sim.counts,
-                                                                n_rejected), to_ns(sim.t)))
-                next_diag = (math.floor(sim.t / DIAG_PERIOD + 1e-9) + 1) * DIAG_PERIOD
-            emit(msgs)
             if on_chunk is not None:
-                on_chunk(sim, s, wall)
+                on_chunk(sim, s, time.perf_counter() - t0)
+            if out.exception is not None:
+                res.error = out.exception
+                break
+            if sim.t >= T:
+                break
     except KeyboardInterrupt:
         res.interrupted = True
-    except SimulationError as e:
-        res.error = e
     wall = time.perf_counter() - t0
-    tail = conv.finish()
-    level, text = DIAG_OK, "finished"
-    if res.interrupted:
-        level, text = DIAG_WARN, "interrupted"
-    if res.error is not None:
-        level, text = DIAG_ERROR, str(res.error)
-    tail.append(("/diagnostics", diagnostics_fields(sim.t, wall, sim.counts, n_rejected, level,
-                                                    text), to_ns(sim.t)))
-    emit(tail)
+    emit(ses.finish(DIAG_WARN, "interrupted") if res.interrupted else ses.finish(DIAG_OK))
     res.wall = wall
     if t_parts:
         res.t, res.laser = np.concatenate(t_parts), np.concatenate(l_parts)

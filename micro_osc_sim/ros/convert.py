@@ -1,4 +1,4 @@
-"""Message conversion: the bridge's field dicts to ROS messages and back (SI units).
+"""Message conversion: ``micro_osc_sim.outputs`` field dicts to rclpy messages (SI units).
 
 The laser samples go in as one ``array.array('d')`` built from the numpy buffer (a memcpy):
 the generated setter takes it without a per-element check, so there is no per-sample Python
@@ -23,9 +23,6 @@ from micro_osc_sim_msgs.msg import (
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 
-LASER_FRAME = "laser"
-SCENE_FRAME = "scene"
-
 
 def stamp(t_ns: int) -> Time:
     """builtin_interfaces/Time from integer nanoseconds of simulation time."""
@@ -38,13 +35,18 @@ def stamp_ns(t: Time) -> int:
     return int(t.sec) * 1_000_000_000 + int(t.nanosec)
 
 
-def laser_msg(b: dict) -> LaserDisplacement:
-    """LaserDisplacement from a bridge laser block."""
+def _header(h: dict) -> Header:
+    st = h["stamp"]
+    return Header(stamp=Time(sec=st["sec"], nanosec=st["nanosec"]), frame_id=h["frame_id"])
+
+
+def laser_msg(f: dict) -> LaserDisplacement:
+    """LaserDisplacement from outputs fields (displacement: a float64 numpy array)."""
     m = LaserDisplacement()
-    m.header = Header(stamp=stamp(b["stamp_ns"]), frame_id=LASER_FRAME)
-    m.sample_period = float(b["sample_period"])
-    m.displacement = array.array("d", np.ascontiguousarray(b["displacement"], np.float64).tobytes())
-    m.status = int(b["status"])
+    m.header = _header(f["header"])
+    m.sample_period = float(f["sample_period"])
+    m.displacement = array.array("d", np.ascontiguousarray(f["displacement"], np.float64).tobytes())
+    m.status = int(f["status"])
     return m
 
 
@@ -53,27 +55,38 @@ def laser_array(m: LaserDisplacement) -> np.ndarray:
     return np.frombuffer(m.displacement, dtype=np.float64) if len(m.displacement) else np.empty(0)
 
 
-def object_state_msg(r: dict) -> ObjectState:
-    """ObjectState from a bridge row."""
+def object_state_msg(f: dict) -> ObjectState:
+    """ObjectState from outputs fields."""
     return ObjectState(
-        header=Header(stamp=stamp(r["stamp_ns"]), frame_id=SCENE_FRAME),
-        position=r["position"], velocity=r["velocity"], endeffector_gap=r["endeffector_gap"],
-        substrate_gap=r["substrate_gap"], max_substrate_compression=r["max_substrate_compression"],
-        endeffector_interface=r["endeffector_interface"],
-        substrate_interface=r["substrate_interface"], on_substrate=r["on_substrate"],
-        force=r["force"])
+        header=_header(f["header"]), position=f["position"], velocity=f["velocity"],
+        endeffector_gap=f["endeffector_gap"], substrate_gap=f["substrate_gap"],
+        max_substrate_compression=f["max_substrate_compression"],
+        endeffector_interface=f["endeffector_interface"],
+        substrate_interface=f["substrate_interface"], on_substrate=f["on_substrate"],
+        force=f["force"])
 
 
-def stage_state_msg(r: dict) -> StageState:
-    """StageState from a bridge row."""
-    x, y, z = r["position"]
-    return StageState(header=Header(stamp=stamp(r["stamp_ns"]), frame_id=SCENE_FRAME),
-                      position=Point(x=x, y=y, z=z), moving=r["moving"])
+def stage_state_msg(f: dict) -> StageState:
+    """StageState from outputs fields."""
+    p = f["position"]
+    return StageState(header=_header(f["header"]), position=Point(x=p["x"], y=p["y"], z=p["z"]),
+                      moving=f["moving"])
 
 
-def clock_msg(t_ns: int) -> Clock:
-    """rosgraph_msgs/Clock at simulation time t_ns (ns)."""
-    return Clock(clock=stamp(t_ns))
+def clock_msg(f: dict) -> Clock:
+    """rosgraph_msgs/Clock from outputs fields."""
+    st = f["clock"]
+    return Clock(clock=Time(sec=st["sec"], nanosec=st["nanosec"]))
+
+
+def diagnostics_msg(f: dict) -> DiagnosticArray:
+    """DiagnosticArray from outputs fields (levels 0/1/2 as the message's byte constants)."""
+    return DiagnosticArray(header=_header(f["header"]), status=[
+        DiagnosticStatus(level=bytes([st["level"]]), name=st["name"], message=st["message"],
+                         hardware_id=st["hardware_id"],
+                         values=[KeyValue(key=kv["key"], value=kv["value"])
+                                 for kv in st["values"]])
+        for st in f["status"]])
 
 
 def drive_msg(amplitude_v: float, frequency_hz: float, phase_rad: float = 0.0,
@@ -88,16 +101,3 @@ def approach_msg(x: float, y: float, z: float, max_speed: float,
     """StageApproach (target m, max_speed m/s, +inf = jump); stamp left 0 (applied on receipt)."""
     return StageApproach(target=Point(x=float(x), y=float(y), z=float(z)),
                          max_speed=float(max_speed), relative=bool(relative))
-
-
-def diagnostic_status(name: str, level: bytes, message: str, hardware_id: str,
-                      values: dict) -> DiagnosticStatus:
-    """One DiagnosticStatus; level is DiagnosticStatus.OK/WARN/ERROR; values become strings."""
-    return DiagnosticStatus(level=level, name=name, message=message,
-                            hardware_id=hardware_id,
-                            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
-
-
-def diagnostic_array(t_ns: int, statuses: list[DiagnosticStatus]) -> DiagnosticArray:
-    """DiagnosticArray stamped with simulation time t_ns (ns)."""
-    return DiagnosticArray(header=Header(stamp=stamp(t_ns)), status=statuses)

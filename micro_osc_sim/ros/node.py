@@ -7,6 +7,9 @@ is the node's: every header stamp and /clock carry it. Timers run on the steady 
 Each tick of the stepping timer advances the simulation by a bounded chunk (one laser message,
 at least bridge.MIN_CHUNK s) and publishes what fell due; commands and service calls are served
 between ticks and take effect at the simulation time at which they are received.
+
+Every message comes from ``micro_osc_sim.outputs`` (via the bridge), the conversion ``run``
+uses too; this module only turns the field dicts into rclpy messages, publishes and records.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import signal
 import time
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from micro_osc_sim_msgs.msg import (
     DriveVoltage,
     LaserDisplacement,
@@ -34,8 +37,19 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import SetBool, Trigger
 
+from micro_osc_sim.outputs import (
+    APPROACH,
+    CLOCK,
+    DIAG_OK,
+    DIAG_WARN,
+    DIAGNOSTICS,
+    DRIVE,
+    LASER,
+    OBJECT,
+    STAGE,
+)
 from micro_osc_sim.ros import convert
-from micro_osc_sim.ros.bridge import MIN_CHUNK, SimBridge, StepOutput, seconds_to_ns
+from micro_osc_sim.ros.bridge import MIN_CHUNK, SimBridge, StepOutput
 from micro_osc_sim.ros.pacing import Pacer
 from micro_osc_sim.ros.qos import (
     CLOCK_QOS,
@@ -46,7 +60,7 @@ from micro_osc_sim.ros.qos import (
 )
 from micro_osc_sim.scene.load import load_scene
 
-DIAGNOSTICS_PERIOD = 1.0  # s of wall time between periodic /diagnostics messages
+DIAGNOSTICS_PERIOD = 1.0  # s of wall time between live-only /diagnostics heartbeats
 CHUNK_WALL = 0.02  # s: wall time one tick may spend in advance()
 # Most laser messages one as-fast-as-possible tick produces (a subscriber on the node's own
 # single-threaded executor takes one message per wait cycle).
@@ -79,11 +93,14 @@ class SimNode(Node):
             samples_per_message=self.get_parameter("laser.samples_per_message").value,
             object_state_rate_hz=self.get_parameter("object_state.rate_hz").value)
         self._open_sinks()
+        # Recording: step on run's grid, so that the bag re-simulates bit for bit (resim).
+        self.bridge.lockstep = self.recorder is not None
+        self.bridge.realtime = self._realtime_health
+        self.bridge.out.name = self.get_fully_qualified_name()
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.pacer = Pacer(self.get_parameter("real_time_factor").value)
         self._paused = bool(self.get_parameter("start_paused").value)
         self._pause_at = float(self.get_parameter("pause_at_time").value)
-        self._rejected_since_diag = 0
         self._speed = 0.0  # measured simulated s per wall s of advance()
 
         self.pub_laser = self.create_publisher(LaserDisplacement, "laser/displacement", LASER_QOS)
@@ -95,6 +112,14 @@ class SimNode(Node):
                                                   COMMAND_QOS)
         self.sub_approach = self.create_subscription(StageApproach, "stage/approach",
                                                      self._on_approach, COMMAND_QOS)
+        # Bag topic -> (publisher, fields -> message); command topics are recorded only.
+        self._outputs = {LASER: (self.pub_laser, convert.laser_msg),
+                         OBJECT: (self.pub_object, convert.object_state_msg),
+                         STAGE: (self.pub_stage, convert.stage_state_msg),
+                         CLOCK: (self.pub_clock, convert.clock_msg),
+                         DIAGNOSTICS: (self.pub_diag, convert.diagnostics_msg)}
+        self._command_topics = {DRIVE: self.sub_drive.topic_name,
+                                APPROACH: self.sub_approach.topic_name}
         self.create_service(Trigger, "reset", self._srv_reset)
         self.create_service(Trigger, "zero_laser", self._srv_zero_laser)
         self.create_service(SetBool, "pause", self._srv_pause)
@@ -125,7 +150,8 @@ class SimNode(Node):
             md = recording_metadata(self._scene, "micro-osc-sim node", {
                 "samples_per_message": self.get_parameter("laser.samples_per_message").value,
                 "object_state_rate_hz": repr(float(
-                    self.get_parameter("object_state.rate_hz").value))})
+                    self.get_parameter("object_state.rate_hz").value)),
+                "advance_step_s": repr(self.bridge.step), "scripted_commands": "on_topics"})
             self.recorder = BagRecorder(path, md, topics=TOPICS)
             if self.recorder.error is not None:
                 self.get_logger().error(f"record.path: {self.recorder.error}; not recording")
@@ -143,8 +169,13 @@ class SimNode(Node):
                 self.get_logger().error(f"rerun.mode {mode}: {e}; running without rerun")
 
     def close_sinks(self) -> None:
-        """Finish the bag and the rerun stream (called on shutdown)."""
+        """End the stream (partial laser block, final /diagnostics), finish the bag and the
+        rerun stream (called on shutdown)."""
         if self.recorder is not None:
+            try:
+                self._emit(self.bridge.finish())
+            except Exception:  # noqa: BLE001 - publishing during shutdown; recorded anyway
+                pass
             self.recorder.close()
             self.recorder = None
         if self.rr_log is not None:
@@ -231,13 +262,18 @@ class SimNode(Node):
             t_end = b.next_block_end(n)
         else:
             t_end = self.pacer.target(b.t, time.monotonic())
+            if b.lockstep:
+                t_end = b.grid_floor(t_end)
             if t_end <= b.t:
                 return
             # A bounded chunk (~CHUNK_WALL s of wall time at the measured speed), so that
             # commands and services are served between ticks.
             chunk = max(b.samples_per_message * b.sample_period, MIN_CHUNK,
                         self._speed * CHUNK_WALL)
-            t_end = min(t_end, b.t + chunk)
+            chunk_end = b.t + chunk
+            if b.lockstep:
+                chunk_end = max(b.grid_floor(chunk_end), b.grid_next(b.t))
+            t_end = min(t_end, chunk_end)
         if self._pause_at > 0.0:
             t_end = min(t_end, self._pause_at)
         t0, w0 = b.t, time.monotonic()
@@ -253,30 +289,25 @@ class SimNode(Node):
     def publish_step(self, out: StepOutput) -> None:
         if self.rr_log is not None and out.samples is not None and len(out.samples):
             self.rr_log.log_chunk(self.bridge.sim, out.samples)
-        self._publish_messages(out)
-
-    def _publish_messages(self, out: StepOutput) -> None:
-        """Publish everything one bridge step produced, then /clock; log rejections/errors."""
-        for block in out.laser:
-            self._publish(self.pub_laser, convert.laser_msg(block), block["stamp_ns"])
-        for row in out.object_state:
-            self._publish(self.pub_object, convert.object_state_msg(row), row["stamp_ns"])
-        for row in out.stage_state:
-            self._publish(self.pub_stage, convert.stage_state_msg(row), row["stamp_ns"])
-        t_ns = seconds_to_ns(self.bridge.t)
-        self._publish(self.pub_clock, convert.clock_msg(t_ns), t_ns)
+        self._emit(out.messages)
         for text in out.rejections:
-            self._rejected_since_diag += 1
             self.get_logger().warning(text)
         if out.error:
             self.get_logger().error(f"{out.error}; simulation paused, call the reset service "
                                     "to recover")
-        if out.rejections or out.error:
-            self.publish_diagnostics()
 
-    def _publish(self, pub, msg, t_ns: int) -> None:
-        pub.publish(msg)
-        self._record(pub.topic_name, msg, t_ns)
+    def _emit(self, messages) -> None:
+        """Publish and record (bag topic, fields, t_ns) from the bridge; command topics are
+        only recorded (they are the node's inputs)."""
+        for topic, fields, t_ns in messages:
+            entry = self._outputs.get(topic)
+            if entry is None:
+                self._record(self._command_topics[topic], fields, t_ns)
+                continue
+            pub, to_msg = entry
+            msg = to_msg(fields)
+            pub.publish(msg)
+            self._record(pub.topic_name, msg, t_ns)
 
     def _record(self, topic: str, msg, t_ns: int) -> None:
         if self.recorder is not None:
@@ -285,7 +316,7 @@ class SimNode(Node):
     def set_paused(self, paused: bool, why: str = "") -> None:
         """Pause (flushing the partial laser block) or resume (re-anchoring the pacing)."""
         if paused and not self._paused:
-            self.publish_step(StepOutput(laser=self.bridge.flush()))
+            self._emit(self.bridge.flush())
         self._paused = paused
         self.pacer.reanchor(self.bridge.t, time.monotonic())
         state = "paused" if paused else "resumed"
@@ -295,32 +326,27 @@ class SimNode(Node):
     # ------------------------------------------------------------------ commands
     def _on_drive(self, msg: DriveVoltage) -> None:
         res = self.bridge.drive(msg.amplitude_v, msg.frequency_hz, msg.phase_rad, msg.enabled)
-        self._command_done(self.sub_drive.topic_name, msg, res,
-                           f"amplitude {msg.amplitude_v:g} V, {msg.frequency_hz:g} Hz, phase "
-                           f"{msg.phase_rad:g} rad" if msg.enabled else "drive off")
+        self._command_done(res, f"amplitude {msg.amplitude_v:g} V, {msg.frequency_hz:g} Hz, "
+                           f"phase {msg.phase_rad:g} rad" if msg.enabled else "drive off")
 
     def _on_approach(self, msg: StageApproach) -> None:
         p = msg.target
         res = self.bridge.approach(p.x, p.y, p.z, msg.max_speed, msg.relative)
-        self._command_done(self.sub_approach.topic_name, msg, res,
-                           f"{'by' if msg.relative else 'to'} ({p.x:g}, {p.y:g}, {p.z:g}) m at "
-                           f"{msg.max_speed:g} m/s")
+        self._command_done(res, f"{'by' if msg.relative else 'to'} ({p.x:g}, {p.y:g}, {p.z:g}) "
+                           f"m at {msg.max_speed:g} m/s")
 
-    def _command_done(self, topic: str, msg, res, what: str) -> None:
-        t_ns = seconds_to_ns(res.t)
-        # The command takes effect when received: that time is what the bag records.
-        msg.header.stamp = convert.stamp(t_ns)
-        self._record(topic, msg, t_ns)
+    def _command_done(self, res, what: str) -> None:
+        # The command (as it took effect, at the time it did) is recorded on its topic; a
+        # rejection also goes out on /diagnostics.
+        self._emit(res.messages)
         if res.accepted:
             self.get_logger().info(f"{res.text}: {what}")
         else:
-            self._rejected_since_diag += 1
             self.get_logger().warning(res.text)
-            self.publish_diagnostics()
 
     # ------------------------------------------------------------------ services
     def _srv_reset(self, request, response):
-        self.publish_step(StepOutput(laser=self.bridge.reset()))
+        self._emit(self.bridge.reset())
         self.pacer.reanchor(self.bridge.t, time.monotonic())
         response.success = True
         response.message = f"reset to the initial state of scene {self._scene.name} (t = 0 s)"
@@ -343,38 +369,30 @@ class SimNode(Node):
         return response
 
     # ------------------------------------------------------------------ diagnostics
-    def publish_diagnostics(self) -> None:
-        """/diagnostics: real-time factor, solver health, rejected commands."""
-        ok, warn, err = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
-        b, p, hw = self.bridge, self.pacer, self._scene.name
-        name = self.get_fully_qualified_name()
+    def _realtime_health(self) -> dict:
+        """The pacing part of /diagnostics (outputs.Health fields)."""
+        b, p = self.bridge, self.pacer
         achieved = p.achieved
         if not self.running:
-            level, text = ok, "paused" if not b.stopped else "stopped after an error"
+            level, text = DIAG_OK, "paused" if not b.stopped else "stopped after an error"
         elif p.rtf == 0.0:
-            level, text = ok, "as fast as possible"
+            level, text = DIAG_OK, "as fast as possible"
         elif p.keeping_up():
-            level, text = ok, f"keeping up with real_time_factor {p.rtf:g}"
+            level, text = DIAG_OK, f"keeping up with real_time_factor {p.rtf:g}"
         else:
-            level, text = warn, (f"cannot keep up: achieved {achieved:.3g} of requested "
-                                 f"real_time_factor {p.rtf:g}")
-        rt = convert.diagnostic_status(f"{name}: real-time", level, text, hw, {
-            "sim_time_s": f"{b.t:.9f}", "requested_rtf": p.rtf,
-            "achieved_rtf": f"{achieved:.4g}", "paused": not self.running})
-        c = b.sim.counts
-        solver = convert.diagnostic_status(
-            f"{name}: solver", err if b.stopped else ok, b.error or "healthy", hw,
-            {"steps": int(c[0]), "rejected_steps": int(c[1]), "newton_iterations": int(c[2]),
-             "samples_published": b.samples_out})
-        cmd = convert.diagnostic_status(
-            f"{name}: commands", warn if self._rejected_since_diag else ok,
-            b.last_rejection if self._rejected_since_diag else "no rejected command since the "
-            "last report", hw, {"accepted": b.accepted, "rejected": b.rejected,
-                                "last_rejection": b.last_rejection})
-        t_ns = seconds_to_ns(b.t)
-        self._publish(self.pub_diag, convert.diagnostic_array(t_ns, [rt, solver, cmd]), t_ns)
-        self._rejected_since_diag = 0
-        p.clear_behind()
+            level, text = DIAG_WARN, (f"cannot keep up: achieved {achieved:.3g} of requested "
+                                      f"real_time_factor {p.rtf:g}")
+        return {"requested_rtf": p.rtf, "achieved_rtf": achieved, "realtime_level": level,
+                "realtime_message": text, "paused": not self.running}
+
+    def publish_diagnostics(self) -> None:
+        """The wall-clock heartbeat on /diagnostics (every DIAGNOSTICS_PERIOD s, also while
+        paused): the same statuses as the recorded ones, published only. The recorded
+        /diagnostics (every 1 s of simulation time, each rejection, an error, the end) come
+        with the bridge's messages, as in a ``run`` bag."""
+        topic, fields, _ = self.bridge.diagnostics(report=False)
+        self.pub_diag.publish(convert.diagnostics_msg(fields))
+        self.pacer.clear_behind()
 
 
 def run_node(scene: str, overrides: list[str], ros_args: list[str]) -> int:

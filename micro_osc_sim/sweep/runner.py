@@ -30,7 +30,7 @@ def ensure_warm() -> None:
 def _run_plain(sim, T: float, t_approach: float):
     """sim.run() split at the approach (already a segment boundary: same result as one call),
     so that a failure after it keeps the free oscillation; (samples, error or None)."""
-    from micro_osc_sim.simulator import Samples
+    from micro_osc_sim.samples import Samples
 
     blocks = []
     err = None
@@ -47,7 +47,7 @@ def _run_recorded(scene, T: float, bag: str):
     """One run through the recorder (micro_osc_sim.record): the bag and the samples."""
     from micro_osc_sim.record.recorder import BagRecorder, recording_metadata
     from micro_osc_sim.record.session import scripted_commands, simulate
-    from micro_osc_sim.simulator import Samples
+    from micro_osc_sim.samples import Samples
 
     blocks = []
     md = recording_metadata(scene, "micro-osc-sim sweep", {"duration_s": repr(T)})
@@ -84,7 +84,7 @@ def run_point(point: dict) -> dict:
             run_wall = time.perf_counter() - t_run0
         t1 = time.perf_counter()
         omega = 2 * math.pi * scene.drive.frequency
-        row.update(point_metrics(s, sim.events, point["t_approach"], point["settle"],
+        row.update(point_metrics(s, s.events, point["t_approach"], point["settle"],
                                  point["n_peaks"], omega, scene.sphere.present))
         row["steps"] = int(sim.counts[0])
         row["energy_residual"] = (float(sim.energy_report()["residual"]) if sim.counts[0]

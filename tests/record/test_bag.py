@@ -101,14 +101,20 @@ def test_message_contents_follow_scene_and_commands(recorded):
     assert a2[2] == 12_100_000 and (a2[3].target.x, a2[3].target.y, a2[3].target.z) == \
         (0.0, 0.0, 0.0)
     assert a2[3].max_speed == float("inf") and not a2[3].relative
-    # Diagnostics: the rejection (WARN, naming field and limit), then the final status.
+    # Diagnostics (the node's layout: real-time, solver, commands): the rejection (commands
+    # WARN, naming the message field and the limit), then the final status.
     d1, d2 = by["/diagnostics"]
-    assert d1[2] == 3_000_000 and d1[3].status[0].level == 1
-    assert "approach.target.x = 1.0 m" in d1[3].status[0].message
-    assert d2[2] == 12_500_000 and d2[3].status[0].level == 0
-    vals = {kv.key: kv.value for kv in d2[3].status[0].values}
+    names = ["/micro_osc_sim: real-time", "/micro_osc_sim: solver", "/micro_osc_sim: commands"]
+    assert [st.name for st in d1[3].status] == names == [st.name for st in d2[3].status]
+    assert d1[2] == 3_000_000 and [st.level for st in d1[3].status] == [0, 0, 1]
+    assert d1[3].status[2].message.startswith("rejected stage/approach at t = 0.003 s: "
+                                              "target.x = 1.0 m is outside the stage travel")
+    assert d2[2] == 12_500_000 and [st.level for st in d2[3].status] == [0, 0, 0]
+    assert d2[3].status[1].message == "finished"
+    vals = {kv.key: kv.value for st in d2[3].status for kv in st.values}
     assert float(vals["sim_time_s"]) == 0.0125 and vals["commands_rejected"] == "1"
-    assert float(vals["real_time_factor"]) > 0 and int(vals["steps"]) > 0
+    assert vals["commands_accepted"] == "2" and vals["samples_published"] == "1251"
+    assert float(vals["achieved_rtf"]) > 0 and int(vals["steps"]) > 0
     # The sphere rests on the substrate before the approach: net force zero (equilibrium
     # against its weight m_o g ~ 9e-8 N), compression = -g_os > 0, states FLYING/CONTACT.
     weight = scene.sphere.mass * 9.80665

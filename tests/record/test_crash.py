@@ -47,10 +47,11 @@ def test_sigkill_keeps_every_flushed_message(tmp_path):
     # Everything flushed before the kill is there; at most one more chunk may be too.
     assert n >= flushed[-1]
     counts = Counter(m.topic for m in b.messages)
-    assert {"/laser/displacement", "/object/state", "/stage/state", "/clock"} <= set(counts)
+    assert {"/laser/displacement", "/stage/state", "/clock"} <= set(counts)
+    assert "/object/state" not in counts  # free_beam has no sphere: no ObjectState at all
     assert "scene" in b.info
     # Contiguous 1 kHz grid from t = 0 without gaps, monotonic log times.
-    for topic in ("/laser/displacement", "/object/state"):
+    for topic in ("/laser/displacement", "/stage/state"):
         stamps = [m.msg.header.stamp.sec * NS + m.msg.header.stamp.nanosec
                   for m in b.messages if m.topic == topic]
         assert stamps == [k * 1_000_000 for k in range(len(stamps))]

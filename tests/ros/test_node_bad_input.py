@@ -103,5 +103,5 @@ def test_bad_commands_are_rejected_and_change_nothing(ros):
     cmd = [s for a in diags for s in a.status if s.name == "/dirty/micro_osc_sim: commands"]
     warned = [s for s in cmd if s.level == DiagnosticStatus.WARN and "rejected" in s.message]
     assert warned
-    counts = [int(kv.value) for s in cmd for kv in s.values if kv.key == "rejected"]
+    counts = [int(kv.value) for s in cmd for kv in s.values if kv.key == "commands_rejected"]
     assert max(counts) == n_bad

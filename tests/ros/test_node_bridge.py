@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from micro_osc_sim.errors import SimulationError
+from micro_osc_sim.outputs import stamp_ns
 from micro_osc_sim.ros.bridge import SimBridge, message_field_text
 from micro_osc_sim.ros.pacing import Pacer
 from micro_osc_sim.scene.load import load_scene
@@ -27,20 +28,25 @@ def _run(bridge: SimBridge, t_ends) -> list:
     return [bridge.advance_to(t) for t in t_ends]
 
 
+def _ns(fields: dict) -> int:
+    """Header stamp (ns) of message fields."""
+    return stamp_ns(fields["header"]["stamp"])
+
+
 def test_laser_blocks_are_contiguous_and_complete():
     """Arbitrary step ends, 37 samples/message: every sample once, in order, stamps k·Δt."""
     bridge = SimBridge(load_scene("free_beam", STEADY), samples_per_message=37)
     rng = np.random.default_rng(1)
     t_ends = np.cumsum(rng.uniform(1e-6, 4e-4, 40))
     outs = _run(bridge, t_ends)
-    blocks = [b for o in outs for b in o.laser] + bridge.flush()
+    blocks = [b for o in outs for b in o.laser] + [f for _, f, _ in bridge.flush()]
     assert all(len(b["displacement"]) == 37 for b in blocks[:-1])
     d = np.concatenate([b["displacement"] for b in blocks])
     ref = Simulator(load_scene("free_beam", STEADY)).advance(t_ends[-1])
     assert len(d) == len(ref) == bridge.samples_out
     np.testing.assert_allclose(d, ref.laser, rtol=0, atol=1e-18)
     dt = 1e-5
-    stamps = np.array([b["stamp_ns"] for b in blocks])
+    stamps = np.array([_ns(b) for b in blocks])
     np.testing.assert_array_equal(stamps, np.round(np.arange(len(blocks)) * 37 * dt * 1e9))
     assert all(b["sample_period"] == pytest.approx(dt, rel=1e-15) for b in blocks)
 
@@ -65,7 +71,7 @@ def test_object_state_decimation_and_max_compression():
     ref = Samples.concat([sim.advance(t) for t in t_ends])
     k = np.arange(len(ref))
     idx = np.nonzero(k % 5 == 0)[0]
-    assert [r["stamp_ns"] for r in rows] == [round(ref.t[i] * 1e9) for i in idx]
+    assert [_ns(r) for r in rows] == [round(ref.t[i] * 1e9) for i in idx]
     comp = -ref.g_os
     expect = [max(0.0, comp[(idx[j - 1] + 1 if j else 0):i + 1].max()) for j, i in enumerate(idx)]
     got = [r["max_substrate_compression"] for r in rows]
@@ -120,12 +126,15 @@ def test_bad_approach_rejected_and_relative_travel():
     res = bridge.approach(0, 0.009, 0, math.inf, relative=True)  # 0.018 m > 0.01 m travel
     assert not res.accepted and "target.y" in res.text and "0.01" in res.text
     assert bridge.rejected == 7 and bridge.accepted == 1
-    # Two relative moves received in one step: the second is checked when the Simulator
-    # applies it (from where the first left the stage) and reported by advance_to.
+    # Two relative moves received in one step: a command takes effect when received, so the
+    # second is checked from where the first left the stage.
     assert bridge.approach(0, -0.009, 0, math.inf, relative=True).accepted  # to y = 0
-    assert bridge.approach(0, -0.012, 0, math.inf, relative=True).accepted  # -0.003 from here
-    out = bridge.advance_to(2e-4)
-    assert len(out.rejections) == 1 and "target.y = -0.012" in out.rejections[0]
+    res = bridge.approach(0, -0.012, 0, math.inf, relative=True)  # -0.012 from y = 0
+    assert not res.accepted and "target.y = -0.012" in res.text
+    # Rejected or not, each is on its topic at its time; a rejection also on /diagnostics.
+    assert [tp for tp, _, _ in res.messages] == ["/stage/approach", "/diagnostics"]
+    assert res.messages[1][1]["status"][2]["message"] == res.text
+    bridge.advance_to(2e-4)
     assert bridge.rejected == 8 and bridge.sim.stage.state(bridge.t)[0][1] == pytest.approx(0.0)
 
 
@@ -175,7 +184,7 @@ def test_simulation_error_stops_until_reset(monkeypatch):
     monkeypatch.undo()
     bridge.reset()
     assert not bridge.stopped and bridge.t == 0.0
-    assert bridge.advance_to(1e-3).laser[0]["stamp_ns"] == 0
+    assert _ns(bridge.advance_to(1e-3).laser[0]) == 0
 
 
 def test_message_field_names():

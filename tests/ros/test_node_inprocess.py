@@ -66,10 +66,15 @@ def test_free_amplitude_at_5v_through_the_laser_topic(ros):
     assert np.all(d[t < t_cmd] == 0.0)  # beam at rest before the command
     late = t > t_cmd + 3e-3  # the 4th mode settles in ~1/(ζω) ≈ 0.2 ms
     assert amplitude_at(t[late], d[late], F_DRIVE) == pytest.approx(A_FREE, rel=0.02)
-    t_ns = round(node.bridge.t * 1e9)
+    # /clock goes with /stage/state (outputs.py): at every stride-th sample, here 1 kHz, the
+    # last at or before the time the node paused at.
+    b = node.bridge
+    k_last = math.floor(round(b.t * b.sample_rate) / b.stride) * b.stride
+    t_ns = round(k_last / b.sample_rate * 1e9)
     assert ros.spin_until(lambda: clock and convert.stamp_ns(clock[-1].clock) == t_ns, 5.0)
     ticks = [convert.stamp_ns(c.clock) for c in clock]
-    assert ticks == sorted(ticks)  # simulation time on /clock, never backwards
+    # Never backwards, on the 1 kHz grid (keep-last 10: a slow reader may miss some).
+    assert ticks == sorted(set(ticks)) and all(k % 1_000_000 == 0 for k in ticks)
 
 
 def test_laser_is_relative_only(ros):

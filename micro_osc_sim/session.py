@@ -1,0 +1,389 @@
+"""A Simulator with its command path and its outputs: what run, resim, sweeps and the node share.
+
+``SimSession`` owns the Simulator and an ``outputs.Outputs`` (the one conversion to topics),
+and returns every message as ``(bag topic, fields, log time ns)``:
+
+- The scene's scripted drive/approach commands are taken out of the Simulator's scene and go
+  through the command path at their times (snapped to whole ns, the stamp resolution): they
+  are checked, applied and written to their topic when they take effect, exactly like a
+  received command. ``zero_laser`` commands have no topic and stay in the scene.
+- ``command(action)``: a received (or scripted) command is checked with the Simulator's own
+  limits (``Simulator.validate``), the scene schema, and the stage travel from where the stage
+  is now; a rejected one changes nothing and is reported (one line naming the message field,
+  the value and the limit; /diagnostics). An accepted one takes effect at once, at the current
+  simulation time. Either way it is written on its topic at that time.
+- ``advance_to(t_end)``: advances and converts. With ``lockstep`` the advance also stops at
+  every grid time j·step (step = ``outputs.advance_step``, one object-state period): the
+  adaptive integrator restarts at each advance boundary, so sessions that step alike (run and
+  its resim, a recording node and the resim of its bag) produce the same bits.
+
+No sink reads the Simulator: events come from the Samples of each advance, StageState.moving
+from their ``moving`` column.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+from pydantic import ValidationError
+
+from micro_osc_sim.beam.stage import resolve_target
+from micro_osc_sim.errors import SimulationError
+from micro_osc_sim.outputs import (
+    APPROACH,
+    CLOCK,
+    DIAG_ERROR,
+    DIAG_OK,
+    DIAGNOSTICS,
+    DRIVE,
+    LASER,
+    NODE_NAME,
+    OBJECT,
+    OBJECT_STATE_RATE,
+    SAMPLES_PER_MESSAGE,
+    STAGE,
+    Health,
+    Outputs,
+    advance_step,
+    approach_fields,
+    drive_fields,
+    grid_after,
+    grid_index,
+    message_field_text,
+    message_target,
+    rejection_text,
+    to_ns,
+)
+from micro_osc_sim.samples import Event, Samples
+from micro_osc_sim.scene.schema import ApproachCommand, DriveCommand, Scene
+from micro_osc_sim.simulator import CommandError, Simulator, ZeroLaser
+
+
+def scripted_commands(scene) -> list[tuple[float, object]]:
+    """(t s, DriveCommand | ApproachCommand) of the scene's script, in order."""
+    return [(c.t, c.drive or c.approach) for c in scene.commands
+            if c.drive is not None or c.approach is not None]
+
+
+def scene_without_topic_commands(scene):
+    """The scene with only its zero_laser commands left (the others go through topics)."""
+    return scene.model_copy(update={"commands": [c for c in scene.commands if c.zero_laser]})
+
+
+@dataclass
+class CommandResult:
+    """Outcome of one command: accepted, the simulation time t (s) it took effect, its log
+    line, and its messages (the command on its topic; a /diagnostics if rejected)."""
+
+    accepted: bool
+    t: float
+    text: str
+    messages: list = field(default_factory=list)
+
+
+@dataclass
+class StepOutput:
+    """What one ``advance_to`` produced: messages (bag topic, fields, log time ns) in log-time
+    order, the Samples (with their events), rejection lines, and the error that stopped it."""
+
+    messages: list = field(default_factory=list)
+    samples: Samples | None = None
+    rejections: list[str] = field(default_factory=list)
+    error: str | None = None
+    exception: SimulationError | None = None
+
+    def on(self, topic: str) -> list[dict]:
+        """The fields of the messages on ``topic``."""
+        return [f for tp, f, _ in self.messages if tp == topic]
+
+    @property
+    def laser(self) -> list[dict]:
+        return self.on(LASER)
+
+    @property
+    def object_state(self) -> list[dict]:
+        return self.on(OBJECT)
+
+    @property
+    def stage_state(self) -> list[dict]:
+        return self.on(STAGE)
+
+    @property
+    def clock(self) -> list[dict]:
+        return self.on(CLOCK)
+
+    @property
+    def diagnostics(self) -> list[dict]:
+        return self.on(DIAGNOSTICS)
+
+    @property
+    def events(self) -> list[Event]:
+        return [] if self.samples is None else self.samples.events
+
+    @property
+    def n_samples(self) -> int:
+        return 0 if self.samples is None else len(self.samples)
+
+
+class SimSession:
+    """Owns a Simulator and its Outputs; see the module docstring.
+
+    commands: the script as (t s, DriveCommand | ApproachCommand), default the scene's;
+    lockstep: stop at every grid time (see the module docstring); advance_step: the grid step
+    (s), default ``outputs.advance_step`` of the object-state rate; name: of the diagnostic
+    statuses. ``realtime``: None, or a callable returning the pacing part of Health
+    (requested_rtf, achieved_rtf, realtime_level, realtime_message, paused) as a dict.
+    """
+
+    def __init__(self, scene: Scene, samples_per_message: int = SAMPLES_PER_MESSAGE,
+                 object_state_rate: float = OBJECT_STATE_RATE, *, commands=None,
+                 lockstep: bool = True, advance_step: float | None = None,
+                 name: str = NODE_NAME):
+        self.scene = scene
+        self.sim = Simulator(scene_without_topic_commands(scene))
+        self.sample_rate = float(scene.laser.sample_rate)
+        self.sample_period = 1.0 / self.sample_rate
+        self.has_sphere = bool(scene.sphere.present)
+        self.out = Outputs(self.sample_rate, scene.sphere.mass, self.has_sphere,
+                           samples_per_message, object_state_rate, name=name,
+                           hardware_id=scene.name)
+        self.lockstep = lockstep
+        self._step = advance_step
+        script = scripted_commands(scene) if commands is None else list(commands)
+        # Snapped to whole ns (a stamp's resolution) so that a bag's commands re-simulate
+        # exactly; sorted stably: same-time commands keep their order.
+        self._script = sorted(((to_ns(t) / 1e9, a) for t, a in script), key=lambda c: c[0])
+        self._queue = list(self._script)
+        self._held: list[Samples] = []  # event-only blocks of commands applied between advances
+        self.error: str | None = None
+        self.ended = False
+        self.wall0 = time.perf_counter()
+        self.realtime = None
+
+    # ------------------------------------------------------------------ settings, state
+    @property
+    def t(self) -> float:
+        """Simulation time, s."""
+        return self.sim.t
+
+    @property
+    def stopped(self) -> bool:
+        """True after a SimulationError, until reset()."""
+        return self.error is not None
+
+    @property
+    def samples_per_message(self) -> int:
+        return self.out.samples_per_message
+
+    def set_samples_per_message(self, n: int) -> None:
+        """Laser samples per message (>= 1); takes effect from the next message."""
+        self.out.set_samples_per_message(n)
+
+    def set_object_state_rate(self, rate_hz: float) -> None:
+        """ObjectState/StageState rate (Hz, > 0), rounded to a whole number of samples."""
+        self.out.set_object_state_rate(rate_hz)
+
+    @property
+    def stride(self) -> int:
+        return self.out.stride
+
+    @property
+    def object_state_rate(self) -> float:
+        """The realised ObjectState rate, Hz."""
+        return self.out.object_state_rate
+
+    @property
+    def step(self) -> float:
+        """The advance grid's step, s."""
+        if self._step is not None:
+            return self._step
+        return advance_step(self.sample_rate, self.sample_rate / self.out.stride)
+
+    @property
+    def accepted(self) -> int:
+        return self.out.accepted
+
+    @property
+    def rejected(self) -> int:
+        return self.out.rejected
+
+    @property
+    def last_rejection(self) -> str:
+        return self.out.last_rejection
+
+    @property
+    def samples_out(self) -> int:
+        """Samples emitted in laser messages since the last reset."""
+        return self.out.samples_out
+
+    def grid_floor(self, t: float) -> float:
+        """The last grid time at or before t (s)."""
+        return grid_index(t, self.step) * self.step
+
+    def grid_next(self, t: float) -> float:
+        """The first grid time strictly after t (s)."""
+        return grid_after(t, self.step)
+
+    def grid_ceil(self, t: float) -> float:
+        """The first grid time at or after t (s)."""
+        g = self.grid_floor(t)
+        return g if g >= t else g + self.step
+
+    def health(self) -> Health:
+        """Solver counters, wall time since the start, and the pacing (``realtime``)."""
+        c = self.sim.counts
+        h = Health((int(c[0]), int(c[1]), int(c[2]), int(c[3]), int(c[4])),
+                   time.perf_counter() - self.wall0)
+        if self.realtime is not None:
+            for k, v in self.realtime().items():
+                setattr(h, k, v)
+        return h
+
+    # ------------------------------------------------------------------ time
+    def advance_to(self, t_end: float) -> StepOutput:
+        """Advance to t_end (s), applying scripted commands as they fall due; the messages.
+
+        A SimulationError is caught: the stream ends (the partial laser block, an ERROR
+        /diagnostics), ``stopped`` is True, ``error`` holds the message; reset() recovers.
+        """
+        out = StepOutput()
+        blocks, self._held = self._held, []
+        if self.stopped or self.ended:
+            out.samples = Samples.concat(blocks)
+            return out
+        sim = self.sim
+        try:
+            self._apply_due(out, blocks)
+            while sim.t < t_end:
+                t_next = t_end
+                if self.lockstep:
+                    t_next = min(t_next, grid_after(sim.t, self.step))
+                if self._queue:
+                    t_next = min(t_next, self._queue[0][0])
+                s = sim.advance(t_next)
+                blocks.append(s)
+                self._convert(s, out)
+                self._apply_due(out, blocks)
+        except SimulationError as exc:
+            # Samples of the failed call are lost inside advance(); the stream restarts at reset.
+            self.error = str(exc)
+            out.error, out.exception = self.error, exc
+            out.messages.extend(self.out.finish(sim.t, self.health(), DIAG_ERROR, self.error))
+            self.ended = True
+        out.samples = Samples.concat(blocks)
+        out.messages.sort(key=lambda m: m[2])
+        return out
+
+    def _convert(self, s: Samples, out: StepOutput) -> None:
+        if len(s):
+            out.messages.extend(self.out.samples(s, self.health))
+        self._apply_time_rejections(s.events, out.messages, out.rejections)
+
+    def _apply_time_rejections(self, events, messages: list, rejections: list) -> None:
+        """A target checked when applied (e.g. an instantaneous move into the sphere)."""
+        for ev in events:
+            if ev.kind == "rejected":
+                text = rejection_text("stage/approach", ev.t,
+                                      message_field_text(ev.detail.get("reason", "")))
+                rejections.append(text)
+                messages.extend(self.out.rejection(ev.t, text, self.health))
+
+    def _apply_due(self, out: StepOutput, blocks: list) -> None:
+        """Scripted commands due now, through the command path."""
+        while self._queue and self._queue[0][0] <= self.sim.t:
+            _, action = self._queue.pop(0)
+            res = self.command(action)
+            out.messages.extend(res.messages)
+            if not res.accepted:
+                out.rejections.append(res.text)
+            blocks.extend(self._held)
+            self._held = []
+
+    def flush(self) -> list:
+        """The buffered partial laser block (pause, reset), or nothing."""
+        return [] if self.ended else self.out.flush()
+
+    def finish(self, level: int = DIAG_OK, message: str = "finished") -> list:
+        """End of the stream: the partial laser block and the final /diagnostics (nothing if a
+        simulation error already ended it)."""
+        if self.ended:
+            return []
+        self.ended = True
+        return self.out.finish(self.sim.t, self.health(), level, message)
+
+    def diagnostics(self, report: bool = True) -> tuple[str, dict, int]:
+        """/diagnostics now (report=False: a live-only status, see Outputs.diagnostics)."""
+        level, text = (DIAG_ERROR, self.error) if self.stopped else (DIAG_OK, "healthy")
+        return self.out.diagnostics(self.sim.t, self.health(), level, text, report)
+
+    def reset(self) -> list:
+        """Back to the scene's initial state (t = 0); returns the flushed partial laser block."""
+        flushed = self.flush()
+        self.sim.reset()
+        self.out.reset_stream()
+        self._queue = list(self._script)
+        self._held = []
+        self.error = None
+        self.ended = False
+        return flushed
+
+    # ------------------------------------------------------------------ commands
+    def _problem(self, action) -> str | None:
+        """Why ``action`` may not be applied now (message field names), or None."""
+        if self.stopped:
+            return "the simulation stopped after an error (call reset)"
+        try:
+            self.sim.validate(action)  # the Simulator owns the limits (field, value, limit)
+            type(action).model_validate(action.model_dump())  # and the schema agrees
+        except CommandError as exc:
+            return message_field_text(str(exc))
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            prefix = "drive" if isinstance(action, DriveCommand) else "approach"
+            name = message_field_text(f"{prefix}.{err['loc'][0]}")
+            return f"{name} = {err.get('input')!r}: {err['msg']}"
+        if isinstance(action, ApproachCommand):
+            # The travel as the Simulator checks it when applying (relative: from here).
+            pos = self.sim.stage.state(self.sim.t)[0]
+            return self.sim.stage.check_target(
+                resolve_target(pos, (action.x, action.y, action.z), action.relative))
+        return None
+
+    def _fields(self, action) -> tuple[str, dict]:
+        t = self.sim.t
+        if isinstance(action, DriveCommand):
+            return DRIVE, drive_fields(t, action.amplitude, action.frequency, action.phase,
+                                       action.enabled)
+        pos = self.sim.stage.state(t)[0]
+        target = message_target((action.x, action.y, action.z), action.relative, pos)
+        return APPROACH, approach_fields(t, target, action.max_speed, action.relative)
+
+    def command(self, action) -> CommandResult:
+        """Check ``action`` (DriveCommand | ApproachCommand) and apply it now, or reject it."""
+        topic, fields = self._fields(action)
+        name = topic[1:]
+        t = self.sim.t
+        reason = self._problem(action)
+        if reason is not None:
+            text = rejection_text(name, t, reason)
+            return CommandResult(False, t, text,
+                                 self.out.command(topic, fields, t, self.health, text))
+        self.sim.submit(action)  # now: the command takes effect when received
+        applied = self.sim.advance(self.sim.t)  # applied at once (no time passes)
+        self._held.append(applied)
+        late = [e for e in applied.events if e.kind == "rejected"]
+        if late:  # refused when applied (an instantaneous move into the sphere)
+            text = rejection_text(name, t, message_field_text(late[0].detail.get("reason", "")))
+            return CommandResult(False, t, text,
+                                 self.out.command(topic, fields, t, self.health, text))
+        return CommandResult(True, t, f"{name} accepted at t = {t:.9g} s",
+                             self.out.command(topic, fields, t, self.health))
+
+    def zero_laser(self) -> CommandResult:
+        """Latch the laser's zero reference at the current simulation time (next advance)."""
+        if self.stopped:
+            return CommandResult(False, self.sim.t, "the simulation stopped after an error "
+                                 "(call reset)")
+        self.sim.submit(ZeroLaser())
+        return CommandResult(True, self.sim.t, f"laser zero latched at t = {self.sim.t:.9g} s")
