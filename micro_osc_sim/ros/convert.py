@@ -35,19 +35,53 @@ def stamp_ns(t: Time) -> int:
     return int(t.sec) * 1_000_000_000 + int(t.nanosec)
 
 
-def _header(h: dict) -> Header:
-    st = h["stamp"]
-    return Header(stamp=Time(sec=st["sec"], nanosec=st["nanosec"]), frame_id=h["frame_id"])
+def _fill_header(h: Header, f: dict) -> None:
+    st, hs = f["stamp"], h.stamp
+    hs.sec = st["sec"]
+    hs.nanosec = st["nanosec"]
+    h.frame_id = f["frame_id"]
 
 
-def laser_msg(f: dict) -> LaserDisplacement:
-    """LaserDisplacement from outputs fields (displacement: a float64 numpy array)."""
-    m = LaserDisplacement()
-    m.header = _header(f["header"])
+def _fill_laser(m: LaserDisplacement, f: dict) -> LaserDisplacement:
+    _fill_header(m.header, f["header"])
     m.sample_period = float(f["sample_period"])
     m.displacement = array.array("d", np.ascontiguousarray(f["displacement"], np.float64).tobytes())
     m.status = int(f["status"])
     return m
+
+
+def _fill_object_state(m: ObjectState, f: dict) -> ObjectState:
+    _fill_header(m.header, f["header"])
+    m.position = f["position"]
+    m.velocity = f["velocity"]
+    m.endeffector_gap = f["endeffector_gap"]
+    m.substrate_gap = f["substrate_gap"]
+    m.max_substrate_compression = f["max_substrate_compression"]
+    m.endeffector_interface = f["endeffector_interface"]
+    m.substrate_interface = f["substrate_interface"]
+    m.on_substrate = f["on_substrate"]
+    m.force = f["force"]
+    return m
+
+
+def _fill_stage_state(m: StageState, f: dict) -> StageState:
+    _fill_header(m.header, f["header"])
+    p, q = f["position"], m.position
+    q.x, q.y, q.z = p["x"], p["y"], p["z"]
+    m.moving = f["moving"]
+    return m
+
+
+def _fill_clock(m: Clock, f: dict) -> Clock:
+    st, c = f["clock"], m.clock
+    c.sec = st["sec"]
+    c.nanosec = st["nanosec"]
+    return m
+
+
+def laser_msg(f: dict) -> LaserDisplacement:
+    """LaserDisplacement from outputs fields (displacement: a float64 numpy array)."""
+    return _fill_laser(LaserDisplacement(), f)
 
 
 def laser_array(m: LaserDisplacement) -> np.ndarray:
@@ -57,31 +91,46 @@ def laser_array(m: LaserDisplacement) -> np.ndarray:
 
 def object_state_msg(f: dict) -> ObjectState:
     """ObjectState from outputs fields."""
-    return ObjectState(
-        header=_header(f["header"]), position=f["position"], velocity=f["velocity"],
-        endeffector_gap=f["endeffector_gap"], substrate_gap=f["substrate_gap"],
-        max_substrate_compression=f["max_substrate_compression"],
-        endeffector_interface=f["endeffector_interface"],
-        substrate_interface=f["substrate_interface"], on_substrate=f["on_substrate"],
-        force=f["force"])
+    return _fill_object_state(ObjectState(), f)
 
 
 def stage_state_msg(f: dict) -> StageState:
     """StageState from outputs fields."""
-    p = f["position"]
-    return StageState(header=_header(f["header"]), position=Point(x=p["x"], y=p["y"], z=p["z"]),
-                      moving=f["moving"])
+    return _fill_stage_state(StageState(), f)
 
 
 def clock_msg(f: dict) -> Clock:
     """rosgraph_msgs/Clock from outputs fields."""
-    st = f["clock"]
-    return Clock(clock=Time(sec=st["sec"], nanosec=st["nanosec"]))
+    return _fill_clock(Clock(), f)
+
+
+class Reused:
+    """Fields -> rclpy messages, refilling one message object per type instead of building new
+    nested objects (a generated __init__ also builds a default for every nested field: 4-6
+    objects per message). Only for callers that use the message at once: ``publish`` and the
+    recorder serialize it before returning."""
+
+    def __init__(self):
+        self._laser, self._object = LaserDisplacement(), ObjectState()
+        self._stage, self._clock = StageState(), Clock()
+
+    def laser(self, f: dict) -> LaserDisplacement:
+        return _fill_laser(self._laser, f)
+
+    def object_state(self, f: dict) -> ObjectState:
+        return _fill_object_state(self._object, f)
+
+    def stage_state(self, f: dict) -> StageState:
+        return _fill_stage_state(self._stage, f)
+
+    def clock(self, f: dict) -> Clock:
+        return _fill_clock(self._clock, f)
 
 
 def diagnostics_msg(f: dict) -> DiagnosticArray:
     """DiagnosticArray from outputs fields (levels 0/1/2 as the message's byte constants)."""
-    return DiagnosticArray(header=_header(f["header"]), status=[
+    st = f["header"]["stamp"]
+    return DiagnosticArray(header=Header(stamp=Time(sec=st["sec"], nanosec=st["nanosec"])), status=[
         DiagnosticStatus(level=bytes([st["level"]]), name=st["name"], message=st["message"],
                          hardware_id=st["hardware_id"],
                          values=[KeyValue(key=kv["key"], value=kv["value"])

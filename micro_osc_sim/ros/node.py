@@ -113,11 +113,14 @@ class SimNode(Node):
         self.sub_approach = self.create_subscription(StageApproach, "stage/approach",
                                                      self._on_approach, COMMAND_QOS)
         # Bag topic -> (publisher, fields -> message); command topics are recorded only.
-        self._outputs = {LASER: (self.pub_laser, convert.laser_msg),
-                         OBJECT: (self.pub_object, convert.object_state_msg),
-                         STAGE: (self.pub_stage, convert.stage_state_msg),
-                         CLOCK: (self.pub_clock, convert.clock_msg),
-                         DIAGNOSTICS: (self.pub_diag, convert.diagnostics_msg)}
+        reused = convert.Reused()  # publish and the recorder serialize at once
+        self._outputs = {
+            topic: (pub, to_msg, pub.topic_name) for topic, pub, to_msg in (
+                (LASER, self.pub_laser, reused.laser),
+                (OBJECT, self.pub_object, reused.object_state),
+                (STAGE, self.pub_stage, reused.stage_state),
+                (CLOCK, self.pub_clock, reused.clock),
+                (DIAGNOSTICS, self.pub_diag, convert.diagnostics_msg))}
         self._command_topics = {DRIVE: self.sub_drive.topic_name,
                                 APPROACH: self.sub_approach.topic_name}
         self.create_service(Trigger, "reset", self._srv_reset)
@@ -304,10 +307,11 @@ class SimNode(Node):
             if entry is None:
                 self._record(self._command_topics[topic], fields, t_ns)
                 continue
-            pub, to_msg = entry
+            pub, to_msg, name = entry
             msg = to_msg(fields)
             pub.publish(msg)
-            self._record(pub.topic_name, msg, t_ns)
+            if self.recorder is not None:
+                self.recorder.write_message(name, msg, t_ns)
 
     def _record(self, topic: str, msg, t_ns: int) -> None:
         if self.recorder is not None:
