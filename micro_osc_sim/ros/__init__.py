@@ -1,7 +1,8 @@
 """The ROS 2 front end: a thin rclpy node over a ROS-free core.
 
-- ``bridge``: owns the Simulator, batches laser samples, decimates object/stage state, validates
-  commands. No rclpy: testable without DDS.
+- ``bridge``: ``SimBridge``, a ``micro_osc_sim.session.SimSession`` (the Simulator, the command
+  path, the messages of ``micro_osc_sim.outputs``, shared with ``run``) with what the node's
+  pacing and subscriptions need. No rclpy: testable without DDS.
 - ``pacing``: real-time factor against the wall clock (no rclpy).
 - ``qos``, ``convert``, ``node``, ``send``: the rclpy side (import rclpy; import them lazily).
 

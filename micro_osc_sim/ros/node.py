@@ -175,10 +175,7 @@ class SimNode(Node):
         """End the stream (partial laser block, final /diagnostics), finish the bag and the
         rerun stream (called on shutdown)."""
         if self.recorder is not None:
-            try:
-                self._emit(self.bridge.finish())
-            except Exception:  # noqa: BLE001 - publishing during shutdown; recorded anyway
-                pass
+            self._emit(self.bridge.finish(), at_shutdown=True)
             self.recorder.close()
             self.recorder = None
         if self.rr_log is not None:
@@ -299,9 +296,10 @@ class SimNode(Node):
             self.get_logger().error(f"{out.error}; simulation paused, call the reset service "
                                     "to recover")
 
-    def _emit(self, messages) -> None:
+    def _emit(self, messages, at_shutdown: bool = False) -> None:
         """Publish and record (bag topic, fields, t_ns) from the bridge; command topics are
-        only recorded (they are the node's inputs)."""
+        only recorded (they are the node's inputs). at_shutdown: the context may be gone, so
+        a failed publish does not stop the recording."""
         for topic, fields, t_ns in messages:
             entry = self._outputs.get(topic)
             if entry is None:
@@ -309,7 +307,11 @@ class SimNode(Node):
                 continue
             pub, to_msg, name = entry
             msg = to_msg(fields)
-            pub.publish(msg)
+            try:
+                pub.publish(msg)
+            except Exception:  # noqa: BLE001 - only tolerated while shutting down
+                if not at_shutdown:
+                    raise
             if self.recorder is not None:
                 self.recorder.write_message(name, msg, t_ns)
 
