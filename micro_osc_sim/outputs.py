@@ -69,7 +69,7 @@ APPROACH = "/stage/approach"
 # Diagnostic values that depend on the simulation and its stepping only (not on wall time):
 # resim compares them, and the levels of every status but the real-time one.
 DETERMINISTIC_DIAG_KEYS = ("sim_time_s", "steps", "rejected_steps", "newton_iterations",
-                           "events", "failed_newton", "samples_published", "commands_accepted",
+                           "events", "failed_newton", "laser_samples", "commands_accepted",
                            "commands_rejected")
 REALTIME_STATUS = "real-time"  # the status whose level follows the wall clock
 
@@ -133,19 +133,27 @@ def advance_step(sample_rate: float, object_state_rate: float) -> float:
     return state_stride(sample_rate, object_state_rate) / float(sample_rate)
 
 
-def grid_index(t: float, step: float) -> int:
-    """The largest integer j with j·step <= t (the products exactly as the grid computes them)."""
+def grid_time(j: int, step: float, ns: bool = True) -> float:
+    """The j-th time of the advance grid (s): j·step rounded to whole ns (the stamp
+    resolution), so that a command recorded at a grid time comes back from its stamp as the
+    very same float. ns=False: j·step unrounded (the grid of bags recorded before
+    ``advance_grid = ns``, which resim reproduces)."""
+    return round(j * step * 1e9) / 1e9 if ns else j * step
+
+
+def grid_index(t: float, step: float, ns: bool = True) -> int:
+    """The largest integer j with grid_time(j) <= t."""
     j = int(math.floor(t / step))
-    while j * step > t:
+    while grid_time(j, step, ns) > t:
         j -= 1
-    while (j + 1) * step <= t:
+    while grid_time(j + 1, step, ns) <= t:
         j += 1
     return j
 
 
-def grid_after(t: float, step: float) -> float:
-    """The first grid time j·step strictly after t (s)."""
-    return (grid_index(t, step) + 1) * step
+def grid_after(t: float, step: float, ns: bool = True) -> float:
+    """The first grid time strictly after t (s)."""
+    return grid_time(grid_index(t, step, ns) + 1, step, ns)
 
 
 def drive_fields(t: float, amplitude: float, frequency: float, phase: float,
@@ -196,7 +204,7 @@ class Health:
 def diagnostics_fields(t: float, health: Health, name: str, hardware_id: str, *,
                        solver_level: int, solver_message: str, commands_level: int,
                        commands_message: str, accepted: int, rejected: int,
-                       last_rejection: str, samples_published: int) -> dict:
+                       last_rejection: str, laser_samples: int) -> dict:
     """DiagnosticArray at simulation time t (s): real-time, solver and commands statuses."""
     wall = float(health.wall)
     achieved = health.achieved_rtf
@@ -220,7 +228,7 @@ def diagnostics_fields(t: float, health: Health, name: str, hardware_id: str, *,
         status(solver_level, "solver", solver_message, [
             ("steps", str(c[0])), ("rejected_steps", str(c[1])),
             ("newton_iterations", str(c[2])), ("events", str(c[3])),
-            ("failed_newton", str(c[4])), ("samples_published", str(int(samples_published)))]),
+            ("failed_newton", str(c[4])), ("laser_samples", str(int(laser_samples)))]),
         status(commands_level, "commands", commands_message, [
             ("commands_accepted", str(int(accepted))), ("commands_rejected", str(int(rejected))),
             ("last_rejection", last_rejection)])]}
@@ -404,7 +412,8 @@ class Outputs:
         j = max(1, -(-k0 // ds))
         out = []
         while j * ds < k0 + len(s):
-            out.append(self.diagnostics(float(s.t[j * ds - k0]), health()))
+            out.append(self.diagnostics(float(s.t[j * ds - k0]), health(),
+                                        laser_samples=j * ds + 1))
             j += 1
         return out
 
@@ -437,10 +446,11 @@ class Outputs:
         return [self.diagnostics(t, health())]
 
     def diagnostics(self, t: float, health: Health, solver_level: int = DIAG_OK,
-                    solver_message: str = "healthy",
-                    report: bool = True) -> tuple[str, dict, int]:
+                    solver_message: str = "healthy", report: bool = True,
+                    laser_samples: int | None = None) -> tuple[str, dict, int]:
         """/diagnostics at t (s). report=False: a live-only status (the node's wall-clock
-        heartbeat) that leaves the 'rejected since the last report' state alone."""
+        heartbeat) that leaves the 'rejected since the last report' state alone.
+        laser_samples: the samples up to t (default: all converted so far, k_next)."""
         warn = self._unreported > 0
         fields = diagnostics_fields(
             t, health, self.name, self.hardware_id, solver_level=solver_level,
@@ -448,7 +458,7 @@ class Outputs:
             commands_message=self.last_rejection if warn else
             "no rejected command since the last report", accepted=self.accepted,
             rejected=self.rejected, last_rejection=self.last_rejection,
-            samples_published=self.samples_out)
+            laser_samples=self.k_next if laser_samples is None else laser_samples)
         if report:
             self._unreported = 0
         return (DIAGNOSTICS, fields, to_ns(t))

@@ -103,7 +103,7 @@ def run_scene(source: str, overrides: list[str], duration: float | None = None,
         "duration_s": repr(T), "samples_per_message": samples_per_message,
         "object_state_rate_hz": repr(float(object_state_rate)),
         "advance_step_s": repr(advance_step(scene.laser.sample_rate, object_state_rate)),
-        "scripted_commands": "on_topics",
+        "advance_grid": "ns", "scripted_commands": "on_topics",
         "flush_interval_s": repr(float(flush_interval)), "flush_clock": flush_clock})
 
     def on_flush(n, t_ns):

@@ -50,6 +50,7 @@ from micro_osc_sim.outputs import (
     drive_fields,
     grid_after,
     grid_index,
+    grid_time,
     message_field_text,
     message_target,
     rejection_text,
@@ -131,15 +132,16 @@ class SimSession:
 
     commands: the script as (t s, DriveCommand | ApproachCommand), default the scene's;
     lockstep: stop at every grid time (see the module docstring); advance_step: the grid step
-    (s), default ``outputs.advance_step`` of the object-state rate; name: of the diagnostic
-    statuses. ``realtime``: None, or a callable returning the pacing part of Health
+    (s), default ``outputs.advance_step`` of the object-state rate; ns_grid: grid times
+    rounded to whole ns (``outputs.grid_time``; False only to re-simulate older bags); name:
+    of the diagnostic statuses. ``realtime``: None, or a callable returning the pacing part of Health
     (requested_rtf, achieved_rtf, realtime_level, realtime_message, paused) as a dict.
     """
 
     def __init__(self, scene: Scene, samples_per_message: int = SAMPLES_PER_MESSAGE,
                  object_state_rate: float = OBJECT_STATE_RATE, *, commands=None,
                  lockstep: bool = True, advance_step: float | None = None,
-                 name: str = NODE_NAME):
+                 ns_grid: bool = True, name: str = NODE_NAME):
         self.scene = scene
         self.sim = Simulator(scene_without_topic_commands(scene))
         self.sample_rate = float(scene.laser.sample_rate)
@@ -150,6 +152,7 @@ class SimSession:
                            hardware_id=scene.name)
         self.lockstep = lockstep
         self._step = advance_step
+        self.ns_grid = ns_grid
         script = scripted_commands(scene) if commands is None else list(commands)
         # Snapped to whole ns (a stamp's resolution) so that a bag's commands re-simulate
         # exactly; sorted stably: same-time commands keep their order.
@@ -219,16 +222,16 @@ class SimSession:
 
     def grid_floor(self, t: float) -> float:
         """The last grid time at or before t (s)."""
-        return grid_index(t, self.step) * self.step
+        return grid_time(grid_index(t, self.step, self.ns_grid), self.step, self.ns_grid)
 
     def grid_next(self, t: float) -> float:
         """The first grid time strictly after t (s)."""
-        return grid_after(t, self.step)
+        return grid_after(t, self.step, self.ns_grid)
 
     def grid_ceil(self, t: float) -> float:
         """The first grid time at or after t (s)."""
         g = self.grid_floor(t)
-        return g if g >= t else g + self.step
+        return g if g >= t else self.grid_next(t)
 
     def health(self) -> Health:
         """Solver counters, wall time since the start, and the pacing (``realtime``)."""
@@ -258,7 +261,7 @@ class SimSession:
             while sim.t < t_end:
                 t_next = t_end
                 if self.lockstep:
-                    t_next = min(t_next, grid_after(sim.t, self.step))
+                    t_next = min(t_next, self.grid_next(sim.t))
                 if self._queue:
                     t_next = min(t_next, self._queue[0][0])
                 s = sim.advance(t_next)

@@ -25,9 +25,11 @@ from micro_osc_sim.outputs import (
     diagnostics_summary,
     grid_after,
     grid_index,
+    grid_time,
     message_target,
     stamp_ns,
     state_stride,
+    to_ns,
 )
 from micro_osc_sim.samples import SAMPLE_FIELDS, Samples
 from micro_osc_sim.scene.load import load_scene
@@ -143,6 +145,11 @@ def test_grid_and_targets():
     assert state_stride(1e5, 3000.0) == 33 and state_stride(1e5, 1e9) == 1
     assert [grid_after(t, step) for t in (0.0, 0.0005, 0.003)] == [step, step, 4 * step]
     assert grid_index(3 * step, step) == 3 and grid_index(math.nextafter(3 * step, 0), step) == 2
+    # Grid times are whole ns: a command recorded at one (ns stamp) comes back as that float
+    # (36 · 0.001 = 0.036000000000000004 would not).
+    g = [grid_time(j, step) for j in range(20001)]
+    assert all(to_ns(x) / 1e9 == x for x in g) and g[36] == 0.036
+    assert grid_time(36, step, ns=False) == 36 * step != 0.036  # the grid of older bags
     with pytest.raises(ValueError, match="object_state.rate_hz"):
         state_stride(1e5, 0.0)
     assert message_target((None, 2e-6, None), True, (1.0, 2.0, 3.0)) == (0.0, 2e-6, 0.0)

@@ -144,7 +144,8 @@ def resim(path: str | Path, atol: float = 0.0, rtol: float = 0.0) -> dict:
     rate = float(info.get("object_state_rate_hz", OBJECT_STATE_RATE))
     step = float(info["advance_step_s"]) if "advance_step_s" in info else None
     sink = MemorySink()
-    res = simulate(scene, cmds, sink, duration, spm, rate, keep_laser=False, advance_step=step)
+    res = simulate(scene, cmds, sink, duration, spm, rate, keep_laser=False, advance_step=step,
+                   ns_grid=info.get("advance_grid") == "ns")
     topics = OUTPUT_TOPICS + COMMAND_TOPICS
     rec = {t: [(fields(m.msg), m.log_time) for m in bag.messages if m.topic == t]
            for t in topics}

@@ -24,7 +24,6 @@ from micro_osc_sim.outputs import (
     DIAG_WARN,
     OBJECT_STATE_RATE,
     SAMPLES_PER_MESSAGE,
-    grid_after,
 )
 from micro_osc_sim.samples import Event
 from micro_osc_sim.session import (  # noqa: F401 (re-exported)
@@ -63,17 +62,19 @@ class RunResult:
 def simulate(scene, commands: list[tuple[float, object]], sink, duration: float | None = None,
              samples_per_message: int = SAMPLES_PER_MESSAGE,
              object_state_rate: float = OBJECT_STATE_RATE, on_chunk=None,
-             keep_laser: bool = True, advance_step: float | None = None) -> RunResult:
+             keep_laser: bool = True, advance_step: float | None = None,
+             ns_grid: bool = True) -> RunResult:
     """Run ``scene`` (its drive/approach script replaced by ``commands``) and write every topic.
 
     Steps on the grid of ``micro_osc_sim.session.SimSession`` (lockstep; advance_step s,
-    default one object-state period). sink.write_message(topic, fields, t_ns) receives
-    messages in time order. on_chunk(sim, samples, wall) is called after each step (progress
-    bar, rerun). KeyboardInterrupt and SimulationError end the run early; the result says which.
+    default one object-state period; ns_grid False: the grid of older bags).
+    sink.write_message(topic, fields, t_ns) receives messages in time order. on_chunk(sim,
+    samples, wall) is called after each step (progress bar, rerun). KeyboardInterrupt and
+    SimulationError end the run early; the result says which.
     """
     T = scene.duration if duration is None else float(duration)
     ses = SimSession(scene, samples_per_message, object_state_rate, commands=commands,
-                     lockstep=True, advance_step=advance_step)
+                     lockstep=True, advance_step=advance_step, ns_grid=ns_grid)
     sim = ses.sim
     res = RunResult(sim, np.empty(0), np.empty(0), 0.0)
     t_parts: list[np.ndarray] = []
@@ -92,7 +93,7 @@ def simulate(scene, commands: list[tuple[float, object]], sink, duration: float 
     ses.wall0 = t0
     try:
         while True:
-            out = ses.advance_to(min(grid_after(sim.t, ses.step), T))
+            out = ses.advance_to(min(ses.grid_next(sim.t), T))
             emit(out.messages)
             s = out.samples
             res.rejected.extend(out.rejections)

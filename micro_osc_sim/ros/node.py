@@ -47,6 +47,7 @@ from micro_osc_sim.outputs import (
     LASER,
     OBJECT,
     STAGE,
+    to_ns,
 )
 from micro_osc_sim.ros import convert
 from micro_osc_sim.ros.bridge import MIN_CHUNK, SimBridge, StepOutput
@@ -100,7 +101,8 @@ class SimNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.pacer = Pacer(self.get_parameter("real_time_factor").value)
         self._paused = bool(self.get_parameter("start_paused").value)
-        self._pause_at = float(self.get_parameter("pause_at_time").value)
+        # Whole ns, the stamp resolution: the time the node pauses at is the one its bag shows.
+        self._pause_at = to_ns(float(self.get_parameter("pause_at_time").value)) / 1e9
         self._speed = 0.0  # measured simulated s per wall s of advance()
 
         self.pub_laser = self.create_publisher(LaserDisplacement, "laser/displacement", LASER_QOS)
@@ -154,7 +156,8 @@ class SimNode(Node):
                 "samples_per_message": self.get_parameter("laser.samples_per_message").value,
                 "object_state_rate_hz": repr(float(
                     self.get_parameter("object_state.rate_hz").value)),
-                "advance_step_s": repr(self.bridge.step), "scripted_commands": "on_topics"})
+                "advance_step_s": repr(self.bridge.step), "advance_grid": "ns",
+                "scripted_commands": "on_topics"})
             self.recorder = BagRecorder(path, md, topics=TOPICS)
             if self.recorder.error is not None:
                 self.get_logger().error(f"record.path: {self.recorder.error}; not recording")
@@ -230,7 +233,7 @@ class SimNode(Node):
                 elif p.name == "object_state.rate_hz":
                     self.bridge.set_object_state_rate(float(p.value))
                 elif p.name == "pause_at_time":
-                    self._pause_at = float(p.value)
+                    self._pause_at = to_ns(float(p.value)) / 1e9
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)

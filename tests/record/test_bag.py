@@ -113,7 +113,7 @@ def test_message_contents_follow_scene_and_commands(recorded):
     assert d2[3].status[1].message == "finished"
     vals = {kv.key: kv.value for st in d2[3].status for kv in st.values}
     assert float(vals["sim_time_s"]) == 0.0125 and vals["commands_rejected"] == "1"
-    assert vals["commands_accepted"] == "2" and vals["samples_published"] == "1251"
+    assert vals["commands_accepted"] == "2" and vals["laser_samples"] == "1251"
     assert float(vals["achieved_rtf"]) > 0 and int(vals["steps"]) > 0
     # The sphere rests on the substrate before the approach: net force zero (equilibrium
     # against its weight m_o g ~ 9e-8 N), compression = -g_os > 0, states FLYING/CONTACT.

@@ -18,8 +18,11 @@ Not compared: the wall-clock part of /diagnostics (wall time, real-time factor, 
 status's level and text) and the node's wall-clock heartbeat, which is published but not
 recorded. Units: s, m, N.
 
-Also without DDS: the node's bridge stepped in arbitrary chunks (not on the grid) gives the
-same messages as run, to the integrator's tolerance.
+Also: commands from a controller to a recording node (over DDS, at whatever time they arrive)
+are recorded when they take effect and the bag re-simulates identically; and without DDS, the
+node's bridge stepped in arbitrary chunks (not on the grid) gives run's messages (to the
+integrator's tolerance while the sphere rests; see that test for the Simulator's chunk
+dependence in contact).
 """
 
 from __future__ import annotations
@@ -125,6 +128,43 @@ def test_node_and_run_record_the_same_bag(ros, tmp_path, scene):
     # The node bag re-simulates identically (its commands are on the topics, its stepping in
     # the metadata).
     rs = resim(node_path)
+    assert rs["ok"], {t: r for t, r in rs["topics"].items() if not r["ok"]}
+    for r in rs["topics"].values():
+        assert all(v == 0 for v in r["max_abs_diff"].values()) and not r["mismatched_fields"]
+
+
+def test_controller_commands_to_a_recording_node_resim_identically(ros, tmp_path):
+    """Commands from a controller (DDS, arriving whenever the executor delivers them) take
+    effect at the node's current time, a grid time while it records: the bag has each on its
+    topic (the rejected one too, with a WARN /diagnostics) and re-simulates identically."""
+    import math
+
+    from micro_osc_sim_msgs.msg import DriveVoltage, StageApproach
+
+    from micro_osc_sim.ros import convert
+
+    path = tmp_path / "node.mcap"
+    node = ros.make_node("free_beam", real_time_factor=1.0, pause_at_time=0.2,
+                         **{"record.path": str(path)})
+    drive = ros.publisher(DriveVoltage, "drive_voltage")
+    approach = ros.publisher(StageApproach, "stage/approach")
+    assert ros.matched(drive, approach)
+    node.set_paused(False)
+    assert ros.spin_until(lambda: node.bridge.t >= 0.01)
+    drive.publish(convert.drive_msg(7.0, 3598.0))
+    drive.publish(convert.drive_msg(math.nan, 3598.0))  # rejected: amplitude_v = nan
+    approach.publish(convert.approach_msg(0.0, 1e-5, 0.0, 1e-3, relative=True))  # a slow move
+    assert ros.spin_until(lambda: node.bridge.accepted == 2 and node.bridge.rejected == 1)
+    assert ros.spin_until(lambda: not node.running, 60.0)
+    node.close_sinks()
+    bag = read_bag(path)
+    counts = Counter(m.topic for m in bag.messages)
+    assert counts["/drive_voltage"] == 2 and counts["/stage/approach"] == 1
+    diag = [fields(m.msg) for m in bag.topic("/diagnostics")]
+    assert len(diag) == 2 and diagnostics_summary(diag[0])["level"] == 1  # the rejection
+    assert "amplitude_v = nan" in diag[0]["status"][2]["message"]
+    assert any(m.msg.moving for m in bag.topic("/stage/state"))
+    rs = resim(path)
     assert rs["ok"], {t: r for t, r in rs["topics"].items() if not r["ok"]}
     for r in rs["topics"].values():
         assert all(v == 0 for v in r["max_abs_diff"].values()) and not r["mismatched_fields"]
