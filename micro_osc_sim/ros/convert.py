@@ -1,4 +1,4 @@
-"""Message conversion: the bridge's field dicts to ROS messages and back (SI units).
+"""Message conversion: ``micro_osc_sim.outputs`` field dicts to rclpy messages (SI units).
 
 The laser samples go in as one ``array.array('d')`` built from the numpy buffer (a memcpy):
 the generated setter takes it without a per-element check, so there is no per-sample Python
@@ -23,9 +23,6 @@ from micro_osc_sim_msgs.msg import (
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 
-LASER_FRAME = "laser"
-SCENE_FRAME = "scene"
-
 
 def stamp(t_ns: int) -> Time:
     """builtin_interfaces/Time from integer nanoseconds of simulation time."""
@@ -38,14 +35,53 @@ def stamp_ns(t: Time) -> int:
     return int(t.sec) * 1_000_000_000 + int(t.nanosec)
 
 
-def laser_msg(b: dict) -> LaserDisplacement:
-    """LaserDisplacement from a bridge laser block."""
-    m = LaserDisplacement()
-    m.header = Header(stamp=stamp(b["stamp_ns"]), frame_id=LASER_FRAME)
-    m.sample_period = float(b["sample_period"])
-    m.displacement = array.array("d", np.ascontiguousarray(b["displacement"], np.float64).tobytes())
-    m.status = int(b["status"])
+def _fill_header(h: Header, f: dict) -> None:
+    st, hs = f["stamp"], h.stamp
+    hs.sec = st["sec"]
+    hs.nanosec = st["nanosec"]
+    h.frame_id = f["frame_id"]
+
+
+def _fill_laser(m: LaserDisplacement, f: dict) -> LaserDisplacement:
+    _fill_header(m.header, f["header"])
+    m.sample_period = float(f["sample_period"])
+    m.displacement = array.array("d", np.ascontiguousarray(f["displacement"], np.float64).tobytes())
+    m.status = int(f["status"])
     return m
+
+
+def _fill_object_state(m: ObjectState, f: dict) -> ObjectState:
+    _fill_header(m.header, f["header"])
+    m.position = f["position"]
+    m.velocity = f["velocity"]
+    m.endeffector_gap = f["endeffector_gap"]
+    m.substrate_gap = f["substrate_gap"]
+    m.max_substrate_compression = f["max_substrate_compression"]
+    m.endeffector_interface = f["endeffector_interface"]
+    m.substrate_interface = f["substrate_interface"]
+    m.on_substrate = f["on_substrate"]
+    m.force = f["force"]
+    return m
+
+
+def _fill_stage_state(m: StageState, f: dict) -> StageState:
+    _fill_header(m.header, f["header"])
+    p, q = f["position"], m.position
+    q.x, q.y, q.z = p["x"], p["y"], p["z"]
+    m.moving = f["moving"]
+    return m
+
+
+def _fill_clock(m: Clock, f: dict) -> Clock:
+    st, c = f["clock"], m.clock
+    c.sec = st["sec"]
+    c.nanosec = st["nanosec"]
+    return m
+
+
+def laser_msg(f: dict) -> LaserDisplacement:
+    """LaserDisplacement from outputs fields (displacement: a float64 numpy array)."""
+    return _fill_laser(LaserDisplacement(), f)
 
 
 def laser_array(m: LaserDisplacement) -> np.ndarray:
@@ -53,27 +89,53 @@ def laser_array(m: LaserDisplacement) -> np.ndarray:
     return np.frombuffer(m.displacement, dtype=np.float64) if len(m.displacement) else np.empty(0)
 
 
-def object_state_msg(r: dict) -> ObjectState:
-    """ObjectState from a bridge row."""
-    return ObjectState(
-        header=Header(stamp=stamp(r["stamp_ns"]), frame_id=SCENE_FRAME),
-        position=r["position"], velocity=r["velocity"], endeffector_gap=r["endeffector_gap"],
-        substrate_gap=r["substrate_gap"], max_substrate_compression=r["max_substrate_compression"],
-        endeffector_interface=r["endeffector_interface"],
-        substrate_interface=r["substrate_interface"], on_substrate=r["on_substrate"],
-        force=r["force"])
+def object_state_msg(f: dict) -> ObjectState:
+    """ObjectState from outputs fields."""
+    return _fill_object_state(ObjectState(), f)
 
 
-def stage_state_msg(r: dict) -> StageState:
-    """StageState from a bridge row."""
-    x, y, z = r["position"]
-    return StageState(header=Header(stamp=stamp(r["stamp_ns"]), frame_id=SCENE_FRAME),
-                      position=Point(x=x, y=y, z=z), moving=r["moving"])
+def stage_state_msg(f: dict) -> StageState:
+    """StageState from outputs fields."""
+    return _fill_stage_state(StageState(), f)
 
 
-def clock_msg(t_ns: int) -> Clock:
-    """rosgraph_msgs/Clock at simulation time t_ns (ns)."""
-    return Clock(clock=stamp(t_ns))
+def clock_msg(f: dict) -> Clock:
+    """rosgraph_msgs/Clock from outputs fields."""
+    return _fill_clock(Clock(), f)
+
+
+class Reused:
+    """Fields -> rclpy messages, refilling one message object per type instead of building new
+    nested objects (a generated __init__ also builds a default for every nested field: 4-6
+    objects per message). Only for callers that use the message at once: ``publish`` and the
+    recorder serialize it before returning."""
+
+    def __init__(self):
+        self._laser, self._object = LaserDisplacement(), ObjectState()
+        self._stage, self._clock = StageState(), Clock()
+
+    def laser(self, f: dict) -> LaserDisplacement:
+        return _fill_laser(self._laser, f)
+
+    def object_state(self, f: dict) -> ObjectState:
+        return _fill_object_state(self._object, f)
+
+    def stage_state(self, f: dict) -> StageState:
+        return _fill_stage_state(self._stage, f)
+
+    def clock(self, f: dict) -> Clock:
+        return _fill_clock(self._clock, f)
+
+
+def diagnostics_msg(f: dict) -> DiagnosticArray:
+    """DiagnosticArray from outputs fields (levels 0/1/2 as the message's byte constants)."""
+    st = f["header"]["stamp"]
+    return DiagnosticArray(header=Header(stamp=Time(sec=st["sec"], nanosec=st["nanosec"])), status=[
+        DiagnosticStatus(level=bytes([st["level"]]), name=st["name"], message=st["message"],
+                         hardware_id=st["hardware_id"],
+                         values=[KeyValue(key=kv["key"], value=kv["value"])
+                                 for kv in st["values"]])
+        for st in f["status"]])
 
 
 def drive_msg(amplitude_v: float, frequency_hz: float, phase_rad: float = 0.0,
@@ -88,16 +150,3 @@ def approach_msg(x: float, y: float, z: float, max_speed: float,
     """StageApproach (target m, max_speed m/s, +inf = jump); stamp left 0 (applied on receipt)."""
     return StageApproach(target=Point(x=float(x), y=float(y), z=float(z)),
                          max_speed=float(max_speed), relative=bool(relative))
-
-
-def diagnostic_status(name: str, level: bytes, message: str, hardware_id: str,
-                      values: dict) -> DiagnosticStatus:
-    """One DiagnosticStatus; level is DiagnosticStatus.OK/WARN/ERROR; values become strings."""
-    return DiagnosticStatus(level=level, name=name, message=message,
-                            hardware_id=hardware_id,
-                            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
-
-
-def diagnostic_array(t_ns: int, statuses: list[DiagnosticStatus]) -> DiagnosticArray:
-    """DiagnosticArray stamped with simulation time t_ns (ns)."""
-    return DiagnosticArray(header=Header(stamp=stamp(t_ns)), status=statuses)
