@@ -147,7 +147,8 @@ def main() -> int:
     sim.advance(0.0121)
     sim.advance(0.01211)  # load every kernel
     m = sim.model
-    cst = sim._coupled_constants(0.02)
+    cst = sim.segment_constants(0.02)
+    hr, hi = m.drive_arrays(sim.drive[1])
     ptab = np.empty((m.beam.n_modes, N_PTAB))
     e = transitions(m.beam.omega, m.beam.damping_c, 1e-7, ptab)
     base = _per_call_us(_loop_exp)
@@ -157,7 +158,7 @@ def main() -> int:
             _loop_node_forces, sim.y_o, cst, m.p_eo, m.p_os, m.air),
         "beam piece (advance_modes_p, cached transitions)": _per_call_us(
             _loop_piece, sim.q.copy(), sim.qd.copy(), sim.z.copy(), ptab, e, m.beam.omega,
-            m.beam.piezo_coupling, m.beam.base_coupling, sim._phi_c, sim._hr, sim._hi, cst),
+            m.beam.piezo_coupling, m.beam.base_coupling, sim.geometry["phi_c"], hr, hi, cst),
         "transitions of a new step length": _per_call_us(
             _loop_transitions, m.beam.omega, m.beam.damping_c, ptab),
     }

@@ -23,12 +23,10 @@ from micro_osc_sim.simulator import Simulator
 def _timed(scene_name, overrides, t0, t1, force_integrate=False, reps=3):
     """(best wall s over reps of advancing t0 → t1, samples, simulator)."""
     best, s, sim = float("inf"), None, None
+    # Baseline of the skips: integrate the sphere whatever its state.
+    extra = ["solver.skip_rest=false"] if force_integrate else []
     for _ in range(reps):
-        sim = Simulator(load_scene(scene_name, list(overrides)))
-        if force_integrate:
-            # Baseline of the skips: integrate the sphere whatever its state.
-            sim._interacting = lambda: True
-            sim._hovering_candidate = lambda: False
+        sim = Simulator(load_scene(scene_name, [*overrides, *extra]))
         sim.advance(t0)
         w0 = time.perf_counter()
         s = sim.advance(t1)

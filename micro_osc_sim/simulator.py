@@ -473,7 +473,7 @@ class Simulator:
     def _hovering_candidate(self) -> bool:
         """Sphere at rest on the substrate, end-effector flying above it, skipping allowed."""
         so = self.model.solver
-        if (so.air_force_fraction <= 0.0 or so.method != "adaptive"
+        if (so.air_force_fraction <= 0.0 or not so.skip_rest or so.method != "adaptive"
                 or self.s_eo != FLYING or self.s_os != CONTACT or self.stage.moving(self.t)):
             return False
         if abs(self.v_o) < REST_SPEED and abs(self.y_o - self._y_rest) < REST_OFFSET:
@@ -594,13 +594,15 @@ class Simulator:
         if not self.model.sphere_present:
             return False
         u, _, _ = self.stage.state(self.t)
-        if self.model.under_beam(u):
+        if self.model.under_beam(u) or not self.model.solver.skip_rest:
             return True
         at_rest = (self.s_os == CONTACT and abs(self.v_o) < 1e-12
                    and abs(self.y_o - self._y_rest) < 1e-15)
         return not at_rest
 
-    def _coupled_constants(self, t_seg_end: float) -> np.ndarray:
+    def segment_constants(self, t_seg_end: float) -> np.ndarray:
+        """The segment-constants block ``cst`` (``solver.layout`` K_*) from now to t_seg_end (s):
+        the Model's numbers, the drive, the stage track and the solver options."""
         m = self.model
         so = m.solver
         pos, vel, acc = self.stage.state(self.t)
@@ -649,7 +651,7 @@ class Simulator:
         """Integrate beam + sphere + interfaces from self.t to t_next (default integrator)."""
         m = self.model
         beam = m.beam
-        cst = self._coupled_constants(t_next)
+        cst = self.segment_constants(t_next)
         air = m.air if m.air is not None else _NO_AIR
         if cst[L.K_UNDER] < 0.5:
             self.s_eo = FLYING

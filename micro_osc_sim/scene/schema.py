@@ -235,6 +235,10 @@ class SolverCfg(Strict):
                                   "integrated while the air-film force bound stays below this "
                                   "fraction of the force holding it on the substrate; 0 = always "
                                   "integrate", ge=0, le=1)
+    skip_rest: bool = Field(True, description="skip integrating a sphere at rest that nothing "
+                            "touches (free flight in one exact step, the hovering bound above); "
+                            "false = integrate whenever a sphere is present (the baseline of "
+                            "bench/skips.py)")
 
 
 class DriveCommand(Strict):

@@ -65,7 +65,8 @@ class SolverOptions:
     ``solver.fixed``) or "reference" (SciPy, ``solver.reference``); rtol (–), atol (m);
     dt_fixed, dt_max (s); energy_balance: integrate the energy balance; air_force_fraction (–):
     skip the sphere under a hovering end-effector while the air force stays below this
-    fraction of the force holding it (0: never skip); h_min (s): the smallest step.
+    fraction of the force holding it (0: never skip); skip_rest: skip a sphere at rest that
+    nothing touches (false: always integrate it); h_min (s): the smallest step.
     """
 
     method: str
@@ -75,6 +76,7 @@ class SolverOptions:
     dt_max: float
     energy_balance: bool
     air_force_fraction: float
+    skip_rest: bool = True
     h_min: float = 1e-13
 
 
@@ -200,7 +202,7 @@ def build_model(scene: Scene) -> Model:
                                  f.mean_free_path, log_d, qp)
     s = scene.solver
     solver = SolverOptions(s.method, s.rtol, s.atol, s.dt_fixed, s.dt_max, s.energy_balance,
-                           s.air_force_fraction)
+                           s.air_force_fraction, s.skip_rest)
     sph = scene.sphere
     r0 = sph.radius
     air_pde = _air_pde(scene)

@@ -28,7 +28,6 @@ from numba import njit
 from scipy.integrate import solve_ivp
 
 from micro_osc_sim.errors import SimulationError
-from micro_osc_sim.interfaces.air_film_qs import air_qs_damping
 from micro_osc_sim.interfaces.states import (
     CONTACT,
     FLYING,
@@ -36,11 +35,41 @@ from micro_osc_sim.interfaces.states import (
     STATE_NAMES,
     closing_event,
     contact_entry_speed,
-    interface_force,
     opening_event,
     settle_state,
 )
 from micro_osc_sim.samples import last_sample_index
+from micro_osc_sim.solver.equations import (
+    base_motion,
+    beam_force,
+    beam_y,
+    drive_moment,
+    endeffector_gap,
+    modal_acceleration,
+    residual_lag_rates,
+    sphere_acceleration,
+    substrate_gap,
+    total_force,
+)
+from micro_osc_sim.solver.layout import (
+    K_AIR_EO,
+    K_AY,
+    K_C,
+    K_FILMS_EO,
+    K_FILMS_OS,
+    K_GRAV,
+    K_KV,
+    K_MO,
+    K_OM,
+    K_PH,
+    K_R0,
+    K_TREF,
+    K_UNDER,
+    K_UY0,
+    K_VY0,
+    K_YS,
+    N_CST,
+)
 from micro_osc_sim.solver.model import AIR_OFF, AIR_PDE, AIR_QS, G_GRAVITY
 from micro_osc_sim.solver.state import CoupledState, SegmentInputs
 
@@ -52,138 +81,103 @@ GAP_NUDGE = 1e-18
 # A restart that advances less than this (s) before the next event counts as "stuck".
 MIN_RESTART_DT = 1e-15
 MAX_STUCK_RESTARTS = 20
-# Newton iterations on F_b: F is piecewise affine in ġ and the loop gain is ≤ 0.01.
-NEWTON_ITERS = 6
+# Relative tolerance of the scalar F_b loop (``equations.beam_force``): to round-off.
+F_B_TOL = 1e-15
 
-# ---- packed scalar constants (cst) ----
-C_C = 0          # Kelvin–Voigt C, s
-C_KV = 1         # k_mv V_amp, N·m (0: drive off)
-C_OMD = 2        # drive angular frequency Ω, rad/s
-C_PH = 3         # drive phase φ, rad
-C_T0 = 4         # anchor time of the stage-y polynomial, s
-C_UY = 5         # u_y at C_T0, m
-C_VY = 6         # u̇_y at C_T0, m/s
-C_AY = 7         # ü_y on the current stage piece, m/s²
-C_GEO0 = 8       # y_ref − r0 (g_eo = C_GEO0 + Δy_o − y_b), m
-C_GOS0 = 9       # y_s − r0 − y_ref (g_os = C_GOS0 − Δy_o), m
-C_MO = 10        # sphere mass m_o, kg
-C_GRAV = 11      # gravity, m/s² (+y)
-C_FILMS_EO = 12  # h_le + h_lo, m
-C_FILMS_OS = 13  # h_lo + h_ls, m
-C_EO_ON = 14     # 1: the eo interface acts (sphere present and under the beam)
-C_SPHERE = 15    # 1: the sphere is present (else Δy_o, v_o are frozen)
-C_AIR_EO = 16    # 1: quasi-static air film on eo in FLYING
-C_AIR_OS = 17    # 1: quasi-static air film on os in FLYING (after lift-off)
-C_LNHC0 = 18     # air table start ln h_c
-C_DLNHC = 19     # air table spacing
-N_CST = 20
+# ---- the reference's own constants rx (the model's are the segment block cst, solver.layout)
+RX_YREF = 0       # y_ref: y_o at the start; the state integrates Δy_o = y_o − y_ref (m)
+RX_SPHERE = 1     # 1: the sphere is present (else Δy_o, v_o are frozen)
+RX_AIR_OS = 2     # 1: quasi-static air film on os in FLYING (after lift-off)
+RX_LNHC0 = 3      # air table start ln h_c
+RX_DLNHC = 4      # air table spacing
+N_RX = 5
 
 # ---- dynamic discrete data (dyn) ----
 D_SEO, D_SOS, D_VIMP_EO, D_VIMP_OS = 0, 1, 2, 3
 
 
 @njit(cache=True)
-def _core(t, x, dyn, cst, modal, res_c, p_eo, p_os, ln_g, slope, dx):
-    """Right-hand side of the coupled ODE into dx.
+def _core(t, x, dyn, cst, rx, modal, res_c, p_eo, p_os, ln_g, slope, dx):
+    """Right-hand side of the coupled ODE into dx, from the equations of ``solver.equations``.
 
     Returns (F_eo, F_os, g_eo, ġ_eo, g_os, ġ_os, y_b) in N, m, m/s.
 
-    t (s), x the state (module docstring), dyn = (s_eo, s_os, v_imp_eo, v_imp_os), modal rows
-    (ω_n, b_n, Γ_n, φ_n(x_c)), res_c = R_j(x_c). Forces in N on the upper body (+y), gaps in m.
+    t (s), x the state (module docstring), dyn = (s_eo, s_os, v_imp_eo, v_imp_os), cst the
+    segment constants (``solver.layout`` K_*), rx the reference's (RX_*), modal rows (ω_n, b_n,
+    Γ_n, φ_n(x_c)), res_c = R_j(x_c). Forces in N on the upper body (+y), gaps in m.
     """
     n = modal.shape[1]
-    c = cst[C_C]
+    c = cst[K_C]
     s_eo = int(dyn[D_SEO])
     s_os = int(dyn[D_SOS])
-    tau = t - cst[C_T0]
-    a_y = cst[C_AY]
-    u_y = cst[C_UY] + cst[C_VY] * tau + 0.5 * a_y * tau * tau
-    v_y = cst[C_VY] + a_y * tau
-    m_p = cst[C_KV] * math.sin(cst[C_OMD] * t + cst[C_PH])
-    zp, zf, zu = x[2 * n], x[2 * n + 1], x[2 * n + 2]
-    dy = x[2 * n + 3]
+    a_y = cst[K_AY]
+    u_y, v_y = base_motion(cst, t)
+    m_p, m_pd = drive_moment(cst, t)
+    z = x[2 * n:2 * n + 3]
+    y_o = rx[RX_YREF] + x[2 * n + 3]
     v_o = x[2 * n + 4]
+    zd = np.empty(3)
+    # ż with F_b = 0 (the loop adds R_F F_b / C). With C = 0 the reference needs R = 0 (checked
+    # by reference_run): z then does not enter y_b and is held (ż = 0).
     if c > 0.0:
-        zdp = (m_p - zp) / c
-        zdu = (-a_y - zu) / c
-    else:  # only reached with the residual correction off (R = 0): z is irrelevant
-        zdp = 0.0
-        zdu = 0.0
-    w_c = res_c[0] * zp + res_c[1] * zf + res_c[2] * zu
-    ydb0 = v_y + res_c[0] * zdp + res_c[2] * zdu
-    for i in range(n):
-        w_c += modal[3, i] * x[i]
-        ydb0 += modal[3, i] * x[n + i]
-    y_b = u_y + w_c
-    g_eo = cst[C_GEO0] + dy - y_b
-    g_os = cst[C_GOS0] - dy
+        residual_lag_rates(z, c, m_p, m_pd, 0.0, 0.0, a_y, zd)
+    else:
+        zd[0] = zd[1] = zd[2] = 0.0
+    y_b = beam_y(u_y, modal[3], x[:n], res_c, z)
+    ydb0 = beam_y(v_y, modal[3], x[n:2 * n], res_c, zd)
+    g_eo = endeffector_gap(y_o, cst[K_R0], y_b)
+    g_os = substrate_gap(cst[K_YS], cst[K_R0], y_o)
     f_b = 0.0
     gd_eo = v_o - ydb0
-    if cst[C_EO_ON] > 0.5:
-        # Algebraic loop: ġ_eo depends on F_b through R_F ż_F = R_F (F_b − z_F)/C.
+    air_eo = cst[K_AIR_EO] > 0.5
+    if cst[K_UNDER] > 0.5:
         k_loop = res_c[1] / c if c > 0.0 else 0.0
-        g_air = 0.0
-        if s_eo == FLYING and cst[C_AIR_EO] > 0.5:
-            g_air, _ = air_qs_damping(g_eo - cst[C_FILMS_EO], cst[C_LNHC0], cst[C_DLNHC],
-                                      ln_g, slope)
-        f_b = zf
-        for _ in range(NEWTON_ITERS):
-            gd_eo = v_o - ydb0 - k_loop * (f_b - zf)
-            f, _, dfgd = interface_force(s_eo, g_eo, gd_eo, dyn[D_VIMP_EO], p_eo)
-            f += g_air * gd_eo
-            dfgd += g_air
-            r = f_b - f
-            step = r / (1.0 + dfgd * k_loop)
-            f_b -= step
-            if abs(step) <= 1e-15 * abs(f_b) + 1e-300:
-                break
-        gd_eo = v_o - ydb0 - k_loop * (f_b - zf)
+        f_b = beam_force(g_eo, gd_eo, k_loop, z[1], s_eo, dyn[D_VIMP_EO], p_eo,
+                         cst[K_FILMS_EO], air_eo, (rx[RX_LNHC0], rx[RX_DLNHC], ln_g, slope),
+                         F_B_TOL)
+        gd_eo = v_o - ydb0 - k_loop * f_b
     f_os = 0.0
     gd_os = -v_o
-    if cst[C_SPHERE] > 0.5:
-        f_os, _, _ = interface_force(s_os, g_os, gd_os, dyn[D_VIMP_OS], p_os)
-        if s_os == FLYING and cst[C_AIR_OS] > 0.5:
-            g_air_os, _ = air_qs_damping(g_os - cst[C_FILMS_OS], cst[C_LNHC0], cst[C_DLNHC],
-                                         ln_g, slope)
-            f_os += g_air_os * gd_os
+    if rx[RX_SPHERE] > 0.5:
+        f_os, _, _ = total_force(s_os, g_os, gd_os, dyn[D_VIMP_OS], p_os, cst[K_FILMS_OS],
+                                 rx[RX_AIR_OS] > 0.5, rx[RX_LNHC0], rx[RX_DLNHC], ln_g, slope)
         dx[2 * n + 3] = v_o
-        dx[2 * n + 4] = (-f_b + f_os) / cst[C_MO] + cst[C_GRAV]
+        dx[2 * n + 4] = sphere_acceleration(f_b, f_os, cst)
     else:
         dx[2 * n + 3] = 0.0
         dx[2 * n + 4] = 0.0
     for i in range(n):
-        w2 = modal[0, i] * modal[0, i]
         dx[i] = x[n + i]
-        dx[n + i] = (-c * w2 * x[n + i] - w2 * x[i] + modal[1, i] * m_p + modal[3, i] * f_b
-                     - modal[2, i] * a_y)
-    dx[2 * n] = zdp
-    dx[2 * n + 1] = (f_b - zf) / c if c > 0.0 else 0.0
-    dx[2 * n + 2] = zdu
+        dx[n + i] = modal_acceleration(c, modal[0, i], modal[1, i], modal[2, i], modal[3, i],
+                                       x[i], x[n + i], m_p, f_b, a_y)
+    dx[2 * n] = zd[0]
+    dx[2 * n + 1] = (f_b - z[1]) / c if c > 0.0 else 0.0
+    dx[2 * n + 2] = zd[2]
     return f_b, f_os, g_eo, gd_eo, g_os, gd_os, y_b
 
 
 @njit(cache=True)
-def _rhs(t, x, dyn, cst, modal, res_c, p_eo, p_os, ln_g, slope):
+def _rhs(t, x, dyn, cst, rx, modal, res_c, p_eo, p_os, ln_g, slope):
     """dX/dt (SI, layout of the module docstring) as a new array."""
     dx = np.empty(x.shape[0])
-    _core(t, x, dyn, cst, modal, res_c, p_eo, p_os, ln_g, slope, dx)
+    _core(t, x, dyn, cst, rx, modal, res_c, p_eo, p_os, ln_g, slope, dx)
     return dx
 
 
 @njit(cache=True)
-def _jac(t, x, dyn, cst, modal, res_c, p_eo, p_os, ln_g, slope, scale):
+def _jac(t, x, dyn, cst, rx, modal, res_c, p_eo, p_os, ln_g, slope, scale):
     """Dense ∂(dX/dt)/∂X by forward differences, step √eps·max(|x_j|, scale_j)."""
     m = x.shape[0]
     f0 = np.empty(m)
     f1 = np.empty(m)
-    _core(t, x, dyn, cst, modal, res_c, p_eo, p_os, ln_g, slope, f0)
+    _core(t, x, dyn, cst, rx, modal, res_c, p_eo, p_os, ln_g, slope, f0)
     jac = np.empty((m, m))
     xp = x.copy()
     for j in range(m):
         h = 1.49e-8 * max(abs(x[j]), scale[j])
         xp[j] = x[j] + h
         h = xp[j] - x[j]  # the step actually representable
-        _core(t, xp, dyn, cst, modal, res_c, p_eo, p_os, ln_g, slope, f1)
+        _core(t, xp, dyn, cst, rx, modal, res_c, p_eo, p_os, ln_g, slope, f1)
         for i in range(m):
             jac[i, j] = (f1[i] - f0[i]) / h
         xp[j] = x[j]
@@ -191,40 +185,33 @@ def _jac(t, x, dyn, cst, modal, res_c, p_eo, p_os, ln_g, slope, scale):
 
 
 @njit(cache=True)
-def _event_value(kind, t, x, dyn, cst, modal, res_c, p_eo, p_os):
+def _event_value(kind, t, x, dyn, cst, rx, modal, res_c, p_eo, p_os):
     """Event value (m) of kind 0/1 = eo closing/opening, 2/3 = os closing/opening."""
     n = modal.shape[1]
+    y_o = rx[RX_YREF] + x[2 * n + 3]
     if kind < 2:
-        tau = t - cst[C_T0]
-        w_c = (cst[C_UY] + cst[C_VY] * tau + 0.5 * cst[C_AY] * tau * tau
-               + res_c[0] * x[2 * n] + res_c[1] * x[2 * n + 1] + res_c[2] * x[2 * n + 2])
-        for i in range(n):
-            w_c += modal[3, i] * x[i]
-        g = cst[C_GEO0] + x[2 * n + 3] - w_c
+        u_y, _ = base_motion(cst, t)
+        g = endeffector_gap(y_o, cst[K_R0], beam_y(u_y, modal[3], x[:n], res_c, x[2 * n:2 * n + 3]))
         if kind == 0:
             return closing_event(int(dyn[D_SEO]), g, p_eo)
         return opening_event(int(dyn[D_SEO]), g, p_eo)
-    g = cst[C_GOS0] - x[2 * n + 3]
+    g = substrate_gap(cst[K_YS], cst[K_R0], y_o)
     if kind == 2:
         return closing_event(int(dyn[D_SOS]), g, p_os)
     return opening_event(int(dyn[D_SOS]), g, p_os)
 
 
 @njit(cache=True)
-def _outputs(ts, xs, dyn, cst, modal, res_c, res_l, phi_l, p_eo, p_os, ln_g, slope, out):
+def _outputs(ts, xs, dyn, cst, rx, modal, res_c, res_l, phi_l, p_eo, p_os, ln_g, slope, out):
     """Per sample (column k of xs at time ts[k]): y_L, y_b, F_eo, F_os, g_eo, g_os into out rows."""
     n = modal.shape[1]
     dx = np.empty(xs.shape[0])
     for k in range(ts.shape[0]):
         x = xs[:, k].copy()
-        f_eo, f_os, g_eo, _, g_os, _, y_b = _core(ts[k], x, dyn, cst, modal, res_c, p_eo, p_os,
-                                                  ln_g, slope, dx)
-        tau = ts[k] - cst[C_T0]
-        y_l = (cst[C_UY] + cst[C_VY] * tau + 0.5 * cst[C_AY] * tau * tau
-               + res_l[0] * x[2 * n] + res_l[1] * x[2 * n + 1] + res_l[2] * x[2 * n + 2])
-        for i in range(n):
-            y_l += phi_l[i] * x[i]
-        out[0, k] = y_l
+        f_eo, f_os, g_eo, _, g_os, _, y_b = _core(ts[k], x, dyn, cst, rx, modal, res_c, p_eo,
+                                                  p_os, ln_g, slope, dx)
+        u_y, _ = base_motion(cst, ts[k])
+        out[0, k] = beam_y(u_y, phi_l, x[:n], res_l, x[2 * n:2 * n + 3])
         out[1, k] = y_b
         out[2, k] = f_eo
         out[3, k] = f_os
@@ -301,27 +288,27 @@ def reference_run(model, st: CoupledState, inputs: SegmentInputs, t_end: float,
     y_ref = float(st.y_o) if sphere else 0.0
 
     cst = np.zeros(N_CST)
-    cst[C_C] = c
-    cst[C_KV], cst[C_OMD], cst[C_PH] = kv, om_d, ph
-    cst[C_GEO0] = y_ref - model.r0
-    cst[C_GOS0] = model.y_s - model.r0 - y_ref
-    cst[C_MO] = model.m_o
-    cst[C_GRAV] = G_GRAVITY
-    cst[C_FILMS_EO] = model.films_eo
-    cst[C_FILMS_OS] = model.films_os
-    cst[C_EO_ON] = 1.0 if eo_on else 0.0
-    cst[C_SPHERE] = 1.0 if sphere else 0.0
+    cst[K_C] = c
+    cst[K_KV], cst[K_OM], cst[K_PH] = kv, om_d, ph
+    cst[K_MO], cst[K_R0], cst[K_YS] = model.m_o, model.r0, model.y_s
+    cst[K_GRAV] = G_GRAVITY
+    cst[K_FILMS_EO] = model.films_eo
+    cst[K_FILMS_OS] = model.films_os
+    cst[K_UNDER] = 1.0 if eo_on else 0.0
+    rx = np.zeros(N_RX)
+    rx[RX_YREF] = y_ref
+    rx[RX_SPHERE] = 1.0 if sphere else 0.0
     air = model.air
     if air is not None:
-        cst[C_AIR_EO] = 1.0 if model.air_code == AIR_QS else 0.0
-        cst[C_AIR_OS] = 1.0 if model.p_os[P_AIR_FLYING] > 0.5 else 0.0
-        cst[C_LNHC0], cst[C_DLNHC] = air.ln_hc0, air.dln_hc
+        cst[K_AIR_EO] = 1.0 if model.air_code == AIR_QS else 0.0
+        rx[RX_AIR_OS] = 1.0 if model.p_os[P_AIR_FLYING] > 0.5 else 0.0
+        rx[RX_LNHC0], rx[RX_DLNHC] = air.ln_hc0, air.dln_hc
         ln_g = np.ascontiguousarray(air.ln_g, dtype=float)
         slope = np.ascontiguousarray(air.slope, dtype=float)
     else:  # build_model leaves the table out only when no air film is used anywhere
         if model.air_code != AIR_OFF:
             raise ValueError("reference_run: the model has an air film but no air table")
-        cst[C_DLNHC] = 1.0
+        rx[RX_DLNHC] = 1.0
         ln_g = np.zeros(2)
         slope = np.zeros(2)
     modal = np.ascontiguousarray(np.vstack([beam.omega, beam.piezo_coupling,
@@ -346,16 +333,16 @@ def reference_run(model, st: CoupledState, inputs: SegmentInputs, t_end: float,
     dyn = np.array([s_eo, s_os, st.v_imp_eo, st.v_imp_os], dtype=float)
 
     def fun(t, y):
-        return _rhs(t, y, dyn, cst, modal, res_c, p_eo, p_os, ln_g, slope)
+        return _rhs(t, y, dyn, cst, rx, modal, res_c, p_eo, p_os, ln_g, slope)
 
     def jac(t, y):
-        return _jac(t, y, dyn, cst, modal, res_c, p_eo, p_os, ln_g, slope, scale)
+        return _jac(t, y, dyn, cst, rx, modal, res_c, p_eo, p_os, ln_g, slope, scale)
 
     kinds = ([0, 1] if eo_on else []) + ([2, 3] if sphere else [])
     events = []
     for kind in kinds:
         def ev(t, y, kind=kind):
-            return _event_value(kind, t, y, dyn, cst, modal, res_c, p_eo, p_os)
+            return _event_value(kind, t, y, dyn, cst, rx, modal, res_c, p_eo, p_os)
         ev.terminal = True
         ev.direction = -1
         events.append(ev)
@@ -376,7 +363,7 @@ def reference_run(model, st: CoupledState, inputs: SegmentInputs, t_end: float,
             if piece[0] <= t:
                 t_p, u, v, a = piece
         tau = t - t_p
-        cst[C_T0], cst[C_UY], cst[C_VY], cst[C_AY] = t, u + v * tau + 0.5 * a * tau * tau, \
+        cst[K_TREF], cst[K_UY0], cst[K_VY0], cst[K_AY] = t, u + v * tau + 0.5 * a * tau * tau, \
             v + a * tau, a
 
     ev_log: list[tuple[float, str, int, int]] = []
@@ -386,7 +373,7 @@ def reference_run(model, st: CoupledState, inputs: SegmentInputs, t_end: float,
     t = t0
     set_stage_poly(t)
     # Make the starting states consistent with the starting gaps (no-op for a simulator state).
-    _, _, g_eo0, gd_eo0, g_os0, gd_os0, _ = _core(t, x, dyn, cst, modal, res_c, p_eo, p_os,
+    _, _, g_eo0, gd_eo0, g_os0, gd_os0, _ = _core(t, x, dyn, cst, rx, modal, res_c, p_eo, p_os,
                                                  ln_g, slope, np.empty(m))
     for name, idx, g0, gd0, p in (("eo", D_SEO, g_eo0, gd_eo0, p_eo),
                                   ("os", D_SOS, g_os0, gd_os0, p_os)):
@@ -425,7 +412,7 @@ def reference_run(model, st: CoupledState, inputs: SegmentInputs, t_end: float,
             tk = ts[i_s:j]
             xk = np.ascontiguousarray(sol.sol(tk))
             xs_all[:, i_s:j] = xk
-            _outputs(tk, xk, dyn, cst, modal, res_c, res_l, phi_l, p_eo, p_os, ln_g, slope,
+            _outputs(tk, xk, dyn, cst, rx, modal, res_c, res_l, phi_l, p_eo, p_os, ln_g, slope,
                      out[:, i_s:j])
             s_samples[0, i_s:j] = int(dyn[D_SEO])
             s_samples[1, i_s:j] = int(dyn[D_SOS])
@@ -436,7 +423,7 @@ def reference_run(model, st: CoupledState, inputs: SegmentInputs, t_end: float,
             fired = [kinds[i] for i, te in enumerate(sol.t_events)
                      if len(te) and te[-1] == t_seg] or \
                     [kinds[i] for i, te in enumerate(sol.t_events) if len(te)]
-            _, _, g_eo, gd_eo, g_os, gd_os, _ = _core(t_seg, x_seg, dyn, cst, modal, res_c, p_eo,
+            _, _, g_eo, gd_eo, g_os, gd_os, _ = _core(t_seg, x_seg, dyn, cst, rx, modal, res_c, p_eo,
                                                      p_os, ln_g, slope, np.empty(m))
             changed = False
             for kind in fired:
@@ -444,7 +431,7 @@ def reference_run(model, st: CoupledState, inputs: SegmentInputs, t_end: float,
                 idx = D_SEO if is_eo else D_SOS
                 g, gd, p = (g_eo, gd_eo, p_eo) if is_eo else (g_os, gd_os, p_os)
                 old = int(dyn[idx])
-                e = _event_value(kind, t_seg, x_seg, dyn, cst, modal, res_c, p_eo, p_os)
+                e = _event_value(kind, t_seg, x_seg, dyn, cst, rx, modal, res_c, p_eo, p_os)
                 shift = max(e, 0.0) + GAP_NUDGE
                 g_used = g - shift if kind % 2 == 0 else g + shift
                 new = int(settle_state(old, g_used, p))
