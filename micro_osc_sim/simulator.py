@@ -38,13 +38,10 @@ from micro_osc_sim.solver import layout as L
 from micro_osc_sim.solver import trbdf2 as tb
 from micro_osc_sim.solver.energy import stored_energy
 from micro_osc_sim.solver.equations import potential, substrate_gap
-from micro_osc_sim.solver.fixed import fixed_segment
+from micro_osc_sim.solver.integrators import NO_AIR, SegmentWork, integrator_for
 from micro_osc_sim.solver.layout import N_ENERGY, N_FB, PP_HLO, PP_MU, PP_PA, PP_R0, Counters
 from micro_osc_sim.solver.model import AIR_OFF, AIR_PDE, G_GRAVITY, Model, build_model
 from micro_osc_sim.solver.state import CoupledState, SegmentInputs
-
-# Stand-in air table when a scene has no air film (never evaluated: air flags are off).
-_NO_AIR = (0.0, 1.0, np.zeros(2), np.zeros(2))
 
 # While the stage moves in x the contact point and laser spot slide along the beam; their
 # mode-shape values are refreshed at least this often (s). At the stage's speeds (≤ mm/s) the
@@ -154,6 +151,7 @@ class Simulator:
         # Provenance for sinks (bag metadata, rerun labels): never read while running.
         self.scene = model.scene
         self.laser = LaserMeter(model.laser)
+        self.integrator = integrator_for(model.solver.method)
         self.stage = Stage(model.stage_start, model.stage_max_acceleration, model.travel_min,
                            model.travel_max)
         # Caches that outlive reset(): pure functions of their keys.
@@ -648,11 +646,10 @@ class Simulator:
         return float(sum(parts))
 
     def _advance_coupled(self, t_next: float) -> Samples:
-        """Integrate beam + sphere + interfaces from self.t to t_next (default integrator)."""
+        """Integrate beam + sphere + interfaces from self.t to t_next (the Model's integrator)."""
         m = self.model
-        beam = m.beam
         cst = self.segment_constants(t_next)
-        air = m.air if m.air is not None else _NO_AIR
+        air = m.air if m.air is not None else NO_AIR
         if cst[L.K_UNDER] < 0.5:
             self.s_eo = FLYING
         # Stored energy before the settle: its potential jump V_after − V_before is then part
@@ -667,10 +664,7 @@ class Simulator:
                                               self.t, self.s_eo, self.v_imp_eo, m.p_eo,
                                               self._phi_c, self._res_c, cst, air,
                                               float(acc[1]), self._fb[L.FB_F])
-        fb = self._fb
         dt = self.laser.sample_period
-        if self.model.solver.method == "reference":
-            return self._advance_reference(t_next, dt)
         c_kv = m.beam.damping_c
         if self._lag_jump and c_kv > 0.0:
             # The forcing of the residual lags jumped (stage ü_y, drive): z relaxes to it as
@@ -685,48 +679,26 @@ class Simulator:
         if key != self._ladder_key:
             self._ladder[-1][:] = False
             self._ladder_key = key
+        inputs = self._segment_inputs(t_next)
+        work = SegmentWork(self.q, self.qd, self.z, sph, ist, self._fb, self._h, self._pde_p,
+                           self.energy, self.counters, self._ladder)
         while True:
-            t_call, steps_call = self.t, int(self.counters.array[L.C_STEPS])
-            # Room for every sample up to t_next (a step never stops halfway through its
-            # samples), in blocks of at most ~64k rows.
-            cap = min(int((t_next - self.t) / dt) + 8, 65536) + int(cst[L.K_HMAX] / dt) + 8
-            buf = np.empty((cap, L.N_SCOL))
-            evb = np.empty((64, 5))
-            if self.model.solver.method == "fixed":
-                status, t_reached, n_s, n_e, k_next = fixed_segment(
-                    self.t, t_next, self.model.solver.dt_fixed, self.q, self.qd, self.z, sph,
-                    ist, fb, beam.omega, beam.piezo_coupling, beam.base_coupling,
-                    self._phi_c, self._res_c, self._phi_l, self._res_l, self._hr, self._hi,
-                    cst, m.p_eo, m.p_os, air, self._k_next, dt, buf, cap, evb, 64,
-                    self.counters.array)
-            else:
-                status, t_reached, n_s, n_e, k_next = tb.coupled_segment(
-                    self.t, t_next, self.q, self.qd, self.z, sph, ist, fb, beam.omega,
-                    beam.piezo_coupling, beam.base_coupling, self._phi_c, self._res_c,
-                    self._phi_l, self._res_l, self._hr, self._hi, self._smat, cst, m.p_eo,
-                    m.p_os, air, self._h, self._k_next, dt, buf, cap, evb, 64, self.energy,
-                    self.counters.array, self._pde_p, m.air_pde.r, m.air_pde.params, m.qp_log_d, m.qp,
-                    self._ladder)
-            self.t = t_reached
-            self._k_next = int(k_next)
+            t_call, steps_call = self.t, self.counters.steps
+            res = self.integrator.advance(m, work, inputs, cst, self.t, t_next, self._k_next, dt)
+            self.t = res.t
+            self._k_next = res.k_next
             self.y_o, self.v_o = float(sph[0]), float(sph[1])
             self.s_eo, self.s_os = int(ist[0]), int(ist[1])
             self.v_imp_eo, self.v_imp_os = float(ist[2]), float(ist[3])
-            for row in evb[:n_e]:
+            for row in res.events:
                 self._record_transition(row)
-            if n_s:
-                blocks.append(self._coupled_samples(buf[:n_s]))
-            if status == L.STATUS_FAIL:
-                if self.model.solver.method == "fixed":
-                    raise SimulationError(self.t, self._state_names(),
-                                          f"sphere position y_o = {self.y_o!r} m",
-                                          f"the fixed-step method went unstable at dt = "
-                                          f"{self.model.solver.dt_fixed} s")
-                raise SimulationError(self.t, self._state_names(), "Newton iteration of the "
-                                      "implicit step", "no convergence at the smallest step")
-            if status == L.STATUS_DONE:
+            if len(res.rows):
+                blocks.append(self._coupled_samples(res.rows))
+            if res.status == L.STATUS_FAIL:
+                raise SimulationError(self.t, self._state_names(), *res.failure)
+            if res.status == L.STATUS_DONE:
                 break
-            n_steps = int(self.counters.array[L.C_STEPS]) - steps_call
+            n_steps = self.counters.steps - steps_call
             if n_steps >= PROGRESS_STEPS and (self.t - t_call) / n_steps < MIN_MEAN_STEP:
                 raise SimulationError(self.t, self._state_names(),
                                       f"mean step {(self.t - t_call) / n_steps:.3g} s over "
@@ -736,32 +708,29 @@ class Simulator:
                                       f"time, e.g. a very small sphere): outside what this "
                                       f"integrator finishes in reasonable time")
         self.t = t_next
-        self.energy_stored_change += self._stored(cst) - e_start
+        if self.integrator.tracks_energy:
+            self.energy_stored_change += self._stored(cst) - e_start
         return Samples.concat(blocks)
 
     def segment_inputs(self, t_end: float) -> SegmentInputs:
         """What the integrators hold constant from now to t_end (s): drive, mode shapes, the
-        stage's y track. ValueError if a command falls due inside (t, t_end) or the stage
-        moves in x or z there (the mode shapes would change)."""
+        stage's y track. ValueError if a command falls due inside (t, t_end)."""
         for tc, _, action in self._pending:
             if tc < t_end:  # one due exactly at t_end is applied after the segment
                 raise ValueError(f"a command ({type(action).__name__}) is due at t = {tc!r} s, "
                                  f"inside [{self.t!r}, {t_end!r}] s; advance past it first")
-        pieces, _ = self.stage.get_state()
-        for k, name in ((0, "x"), (2, "z")):
-            ps = pieces[k]
-            if ps and self.t < ps[-1].t0 + ps[-1].duration:
-                raise ValueError(f"the stage is moving in {name} at t = {self.t!r} s (until "
-                                 f"{ps[-1].t0 + ps[-1].duration!r} s); only y motion is "
-                                 f"supported within a segment")
-        track = []
-        for tb_ in [self.t, *self.stage.breakpoints(self.t, t_end)]:
-            pos, vel, acc = self.stage.state(tb_)
-            track.append((float(tb_), float(pos[1]), float(vel[1]), float(acc[1])))
+        return self._segment_inputs(t_end)
+
+    def _segment_inputs(self, t_end: float) -> SegmentInputs:
+        moving = self.stage.moving_axes(self.t).replace("y", "")
+        pos, vel, acc = self.stage.state(self.t)
+        track = [(self.t, float(pos[1]), float(vel[1]), float(acc[1]))]
+        for tb_ in self.stage.breakpoints(self.t, t_end):  # none inside advance()'s segments
+            p_, v_, a_ = self.stage.state(tb_)
+            track.append((float(tb_), float(p_[1]), float(v_[1]), float(a_[1])))
         return SegmentInputs(self._kv, self._om_d, self._ph, self._phi_c, self._res_c,
-                             self._phi_l, self._res_l,
-                             bool(self.model.under_beam(self.stage.state(self.t)[0])),
-                             tuple(track))
+                             self._phi_l, self._res_l, bool(self.model.under_beam(pos)),
+                             tuple(track), self._hr, self._hi, self._smat, moving[:1])
 
     def reference(self, t_end: float, **options) -> dict:
         """SciPy reference solution from the state now to t_end (s) (``solver.reference``,
@@ -770,31 +739,6 @@ class Simulator:
 
         return reference_run(self.model, self.snapshot(), self.segment_inputs(t_end), t_end,
                              **options)
-
-    def _advance_reference(self, t_next: float, dt: float) -> Samples:
-        """The same equations by SciPy's Radau with events (solver.reference), at solver.rtol."""
-        from micro_osc_sim.solver.reference import reference_run
-
-        # Commands due exactly at t_next are applied by advance() after this segment.
-        r = reference_run(self.model, self.snapshot(), self.segment_inputs(t_next), t_next,
-                          sample_dt=dt, rtol=self.model.solver.rtol)
-        f = r["final"]
-        self.q, self.qd, self.z = f.q.copy(), f.qd.copy(), f.z.copy()
-        self.y_o, self.v_o = float(f.y_o), float(f.v_o)
-        self.s_eo, self.s_os = int(f.s_eo), int(f.s_os)
-        self.v_imp_eo, self.v_imp_os = float(f.v_imp_eo), float(f.v_imp_os)
-        impacts = {(round(t, 15), i): v for t, i, v in r["impacts"]}
-        for t, iface, old, new in r["events"]:
-            idx = 0 if iface == "eo" else 1
-            self._record_transition((t, idx, old, new, impacts.get((round(t, 15), iface), 0.0)))
-        self.counters.array[L.C_STEPS] += int(r["nfev"])
-        self.t = t_next
-        ts = np.asarray(r["t"])
-        if len(ts):
-            self._k_next = last_sample_index(float(ts[-1]), dt) + 1
-        rows = np.column_stack([ts, r["y_laser"], r["y_b"], r["y_o"], r["v_o"], r["g_eo"],
-                                r["g_os"], r["F_eo"], r["F_os"], r["s_eo"], r["s_os"]])
-        return self._coupled_samples(rows) if len(ts) else Samples.empty()
 
     def _eo_gap_now(self, stage_pos=None) -> float:
         """g_eo (m) now, for the stage at ``stage_pos`` (default: where it is)."""

@@ -150,6 +150,11 @@ class Stage:
         self._pieces = [list(ps) for ps in pieces]
         self._rest = list(rest)
 
+    def moving_axes(self, t: float) -> str:
+        """The axes ("x", "y", "z") with a piece running at time t (s), "" at rest."""
+        return "".join(name for name, ps in zip("xyz", self._pieces)
+                       if ps and t < ps[-1].t0 + ps[-1].duration)
+
     def stop_time(self) -> float:
         """Time (s) at which the last running piece of any axis ends; −inf when at rest."""
         return max((ps[-1].t0 + ps[-1].duration for ps in self._pieces if ps), default=-math.inf)

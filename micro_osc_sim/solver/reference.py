@@ -265,6 +265,9 @@ def reference_run(model, st: CoupledState, inputs: SegmentInputs, t_end: float,
     """
     wall0 = time.perf_counter()
     t0 = float(st.t)
+    if inputs.xz_moving:
+        raise ValueError(f"reference_run: the stage is moving in {inputs.xz_moving} at t = "
+                         f"{t0!r} s; only y motion is supported")
     t_end = float(t_end)
     if not (math.isfinite(t_end) and t_end >= t0):
         raise ValueError(f"reference_run: t_end = {t_end!r} s must be finite and >= "

@@ -37,7 +37,11 @@ class SegmentInputs:
     """What is constant over a segment: drive kv = k_mv·V_amp (N·m, 0 when off), omega (rad/s),
     phase (rad); mode-shape rows phi_c, res_c at the contact point and phi_l, res_l at the laser
     spot; under_beam (the eo interface acts); stage_y: ((t s, u_y m, u̇_y m/s, ü_y m/s²), …) —
-    the stage's y at the start of each constant-acceleration piece, sorted by t."""
+    the stage's y at the start of each constant-acceleration piece, sorted by t; hr, hi: the
+    modes' drive response Re/Im H_n at Ω; smat: the residual lags' stiffness matrix at x_c;
+    xz_moving: the axis ("x", "z") the stage moves along, "" if none (the mode shapes at x_c
+    then change within the segment: the compiled integrators refresh them between short
+    segments, the reference refuses)."""
 
     kv: float
     omega: float
@@ -48,3 +52,7 @@ class SegmentInputs:
     res_l: np.ndarray
     under_beam: bool
     stage_y: tuple
+    hr: np.ndarray | None = None
+    hi: np.ndarray | None = None
+    smat: np.ndarray | None = None
+    xz_moving: str = ""

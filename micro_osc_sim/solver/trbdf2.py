@@ -366,6 +366,141 @@ def _fire_kind(s, g, p):
     return 0 if closing_event(s, g, p) <= 0.0 else 1
 
 
+# ---- the pieces of a step: step control, error estimate, event location, the air-film PDE
+# coupling and the state transitions (inlined into ``coupled_segment``; the Newton solve is
+# ``_newton``).
+
+
+@njit(cache=True, inline="always")
+def _step_length(h, t, t_end, h_min, event_retry, lad):
+    """Step control: the step (s) to try from t and its ladder slot (lad = off the ladder).
+
+    Clipped to the segment end (a remainder under 1e-3 h is absorbed), at least h_min; off an
+    event retry, rounded down to the ladder 2^(k/8) s whose transitions are cached.
+    """
+    h = min(h, t_end - t)
+    if t_end - t - h < 1e-3 * h:
+        h = t_end - t
+    if h < h_min:
+        h = min(h_min, t_end - t)
+    slot = lad
+    if not event_retry and h < t_end - t:
+        kk = int(math.floor(LADDER_PER_OCTAVE * math.log2(h)))
+        if LADDER_K0 <= kk < LADDER_K0 + lad:
+            slot = kk - LADDER_K0
+            h = 2.0 ** (kk / LADDER_PER_OCTAVE)
+    return h, slot
+
+
+@njit(cache=True, inline="always")
+def _grown_step(h, err):
+    """Step control after an accepted step of error norm err: 0.9·err^(−1/3), within ×[0.2, 5]."""
+    return h * min(5.0, max(0.2, 0.9 * max(err, 1e-10) ** (-1.0 / 3.0)))
+
+
+@njit(cache=True, inline="always")
+def _error_norm(h, dh, m, v_n, v_g, v_1, a_n, a_g, a_1, part, sc_y, sc_v):
+    """Error estimate: the difference to the third-order quadrature through the three stage
+    derivatives, filtered by (I − d h J)⁻¹ (Hosea & Shampine 1996) with the stage-2 sphere
+    Jacobian (the partials of its last Newton iteration), in the scaled max norm (–)."""
+    ey = h * (E1 * v_n + E2 * v_g + E3 * v_1)
+    ev = h * (E1 * a_n + E2 * a_g + E3 * a_1)
+    ay, av, r3y, r3v, r3f = part[0], part[1], part[2], part[3], part[4]
+    # Eliminate F: dF = −(r3y dy + r3v dv)/r3f, a = … − F/m.
+    jyy = ay + r3y / (r3f * m)
+    jyv = av + r3v / (r3f * m)
+    m11, m12 = 1.0, -dh
+    m21, m22 = -dh * jyy, 1.0 - dh * jyv
+    det = m11 * m22 - m12 * m21
+    fy = (m22 * ey - m12 * ev) / det
+    fv = (-m21 * ey + m11 * ev) / det
+    err = max(abs(fy) / sc_y, abs(fv) / sc_v)
+    return err if math.isfinite(err) else 1e10
+
+
+@njit(cache=True, inline="always")
+def _locate_event(under, h, s_eo, s_os, g_eo0, gd_eo0, g_eo1, gd_eo1, g_os0, gd_os0, g_os1,
+                  gd_os1, p_eo, p_os):
+    """Event location: (τ s, which 0 = eo / 1 = os / −1 = none) of the earliest threshold
+    crossing in the step, on the cubic Hermite interpolant of each gap (m, m/s at both ends)."""
+    tau_ev = h
+    which = -1
+    if under and _fired(s_eo, g_eo1, p_eo):
+        thr = _event_threshold(s_eo, _fire_kind(s_eo, g_eo1, p_eo), p_eo)
+        tau = _crossing(g_eo0, gd_eo0, g_eo1, gd_eo1, h, thr)
+        if tau <= tau_ev:
+            tau_ev = tau
+            which = 0
+    if _fired(s_os, g_os1, p_os):
+        thr = _event_threshold(s_os, _fire_kind(s_os, g_os1, p_os), p_os)
+        tau = _crossing(g_os0, gd_os0, g_os1, gd_os1, h, thr)
+        if tau <= tau_ev:
+            tau_ev = tau
+            which = 1
+    return tau_ev, which
+
+
+@njit(cache=True, inline="always")
+def _air_pde_update(pde_p, pde_r, pde_par, log_d, qp, fb, cst, air, g_eo0, g_eog, g_eo1,
+                    gd_eo1, h):
+    """Air-film PDE coupling after an accepted FLYING step of length h (s) with gaps g_eo at its
+    three nodes (m): advance the pressure pde_p and hold F_pde − F_qs for the next step
+    (fb[FB_DFAIR], N). Above K_PDE_HMAX the quasi-static film is accurate enough: the PDE rests
+    at ambient pressure, which is what it would relax to."""
+    films = cst[K_FILMS_EO]
+    if g_eo1 - films > cst[K_PDE_HMAX]:
+        for i in range(pde_p.shape[0]):
+            pde_p[i] = 1.0
+        fb[FB_DFAIR] = 0.0
+        return
+    hc0 = max(g_eo0 - films, 1e-10)
+    hcg = max(g_eog - films, 1e-10)
+    hc1 = max(g_eo1 - films, 1e-10)
+    p_new, ok_p = air_pde_step(pde_p, pde_r, hc0, hcg, hc1, h, pde_par[PP_R0], pde_par[PP_HLO],
+                               pde_par[PP_MU], pde_par[PP_PA], pde_par[PP_LAM], log_d, qp,
+                               SCHEME_TRBDF2)
+    if ok_p:
+        for i in range(pde_p.shape[0]):
+            pde_p[i] = p_new[i]
+        gq, _ = air_qs_damping(hc1, air[0], air[1], air[2], air[3])
+        fb[FB_DFAIR] = air_pde_force(pde_p, pde_r, pde_par[PP_PA]) - gq * gd_eo1
+    else:
+        for i in range(pde_p.shape[0]):
+            pde_p[i] = 1.0
+        fb[FB_DFAIR] = 0.0
+
+
+@njit(cache=True, inline="always")
+def _settle_transitions(t, under, s_eo, s_os, vi_eo, vi_os, g_eo1, gd_eo1, g_os1, v_1, p_eo,
+                        p_os, energy, events, n_e, pde_p, fb):
+    """State transitions at the end of a step that crossed a threshold: the settled states,
+    v_imp latched at CONTACT entries, the released potential booked (E_TRANSITION), an event
+    row each. Returns (s_eo, s_os, v_imp_eo, v_imp_os, n_events, changed)."""
+    changed = False
+    if under:
+        new = settle_state(s_eo, g_eo1, p_eo)
+        if new != s_eo:
+            energy[E_TRANSITION] += potential(s_eo, g_eo1, p_eo) - potential(new, g_eo1, p_eo)
+            if new == CONTACT:
+                vi_eo = contact_entry_speed(gd_eo1)
+            n_e = write_event(events, n_e, t, 0, s_eo, new, vi_eo)
+            s_eo = new
+            # The film is flooded or squeezed out: ambient pressure when it reopens.
+            for i in range(pde_p.shape[0]):
+                pde_p[i] = 1.0
+            fb[FB_DFAIR] = 0.0
+            changed = True
+    new = settle_state(s_os, g_os1, p_os)
+    if new != s_os:
+        energy[E_TRANSITION] += potential(s_os, g_os1, p_os) - potential(new, g_os1, p_os)
+        if new == CONTACT:
+            vi_os = contact_entry_speed(-v_1)  # ġ_os = −v_o
+        n_e = write_event(events, n_e, t, 1, s_os, new, vi_os)
+        s_os = new
+        changed = True
+    return s_eo, s_os, vi_eo, vi_os, n_e, changed
+
+
 @njit(cache=True)
 def coupled_segment(t, t_end, q, qd, z, sph, ist, fb, om_n, b, gam, phic, resc, phil, resl,
                     hr, hi, smat, cst, p_eo, p_os, air, h_io, k_next, dt_sample,
@@ -448,17 +583,7 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fb, om_n, b, gam, phic, resc, 
             h_io[0] = h
             h_io[1] = 1.0 if event_retry else 0.0
             return STATUS_FULL, t, n_s, n_e, k_next
-        h = min(h, t_end - t)
-        if t_end - t - h < 1e-3 * h:
-            h = t_end - t
-        if h < cst[K_HMIN]:
-            h = min(cst[K_HMIN], t_end - t)
-        slot = lad
-        if not event_retry and h < t_end - t:
-            kk = int(math.floor(LADDER_PER_OCTAVE * math.log2(h)))
-            if LADDER_K0 <= kk < LADDER_K0 + lad:
-                slot = kk - LADDER_K0
-                h = 2.0 ** (kk / LADDER_PER_OCTAVE)
+        h, slot = _step_length(h, t, t_end, cst[K_HMIN], event_retry, lad)
         h1 = GAMMA * h
         h2 = h - h1
         # Start-of-step quantities; sin/cos of the drive phase once per node (t, t + γh, t + h).
@@ -529,20 +654,7 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fb, om_n, b, gam, phic, resc, 
         _combine(qa, qda, za, f_1, qu2, qdu2, zu2, q1, qd1, z1)
         # ---- error estimate, filtered by (I − d h J)⁻¹ with the stage-2 sphere Jacobian (the
         # partials of stage 2's last Newton iteration: the filter needs no more precision)
-        ey = h * (E1 * v_n + E2 * v_g + E3 * v_1)
-        ev = h * (E1 * a_n + E2 * a_g + E3 * a_1)
-        ay, av, r3y, r3v, r3f = part[0], part[1], part[2], part[3], part[4]
-        # Eliminate F: dF = −(r3y dy + r3v dv)/r3f, a = … − F/m.
-        jyy = ay + r3y / (r3f * m)
-        jyv = av + r3v / (r3f * m)
-        m11, m12 = 1.0, -dh
-        m21, m22 = -dh * jyy, 1.0 - dh * jyv
-        det = m11 * m22 - m12 * m21
-        fy = (m22 * ey - m12 * ev) / det
-        fv = (-m21 * ey + m11 * ev) / det
-        err = max(abs(fy) / sc_y, abs(fv) / sc_v)
-        if not math.isfinite(err):
-            err = 1e10
+        err = _error_norm(h, dh, m, v_n, v_g, v_1, a_n, a_g, a_1, part, sc_y, sc_v)
         if err > 1.0 and h > cst[K_HMIN] * 1.0000001:
             counts[C_REJECT] += 1
             h *= max(0.2, 0.9 * err ** (-1.0 / 3.0))
@@ -552,28 +664,20 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fb, om_n, b, gam, phic, resc, 
         g_eo1 = endeffector_gap(y_1, r0, yb_a1 + ku2 * f_1)
         gd_eo1 = v_1 - (ybd_a1 + kud2 * f_1)
         g_os1 = substrate_gap(cst[K_YS], r0, y_1)
-        tau_ev = h
-        which = -1
-        if under and _fired(s_eo, g_eo1, p_eo):
-            g_eo0 = endeffector_gap(y_n, r0, yb_n)
-            thr = _event_threshold(s_eo, _fire_kind(s_eo, g_eo1, p_eo), p_eo)
-            tau = _crossing(g_eo0, v_n - ybd_n, g_eo1, gd_eo1, h, thr)
-            if tau <= tau_ev:
-                tau_ev = tau
-                which = 0
-        if _fired(s_os, g_os1, p_os):
-            thr = _event_threshold(s_os, _fire_kind(s_os, g_os1, p_os), p_os)
-            tau = _crossing(substrate_gap(cst[K_YS], r0, y_n), -v_n, g_os1, -v_1, h, thr)
-            if tau <= tau_ev:
-                tau_ev = tau
-                which = 1
+        tau_ev, which = _locate_event(under, h, s_eo, s_os, endeffector_gap(y_n, r0, yb_n),
+                                      v_n - ybd_n, g_eo1, gd_eo1,
+                                      substrate_gap(cst[K_YS], r0, y_n), -v_n, g_os1, -v_1,
+                                      p_eo, p_os)
         if which >= 0 and tau_ev < h * (1.0 - 1e-6) and not event_retry:
             # Cut the step back to just past the crossing and retake it.
             h = tau_ev * (1.0 + 1e-7) + 1e-16
             event_retry = True
             continue
         event_retry = False
-        # ---- accept: samples in (t, t + h]. The first sample of each stage piece is
+        # ---- accept: dense output, the samples in (t, t + h]. Kept in the loop: as a function
+        # it cost 5–15 % of a contact step (not inlined: the call; inlined, numba's limit of 30
+        # arguments forced packing that cost as much; measured side by side, see
+        # docs/architecture.md). The first sample of each stage piece is
         # propagated from the piece's start node; the next ones in the same piece from the
         # previous sample by one sample period, whose transitions are cached (dense output at
         # a high rate then costs one cached beam piece per sample).
@@ -648,54 +752,14 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fb, om_n, b, gam, phic, resc, 
         counts[C_STEPS] += 1
         steps_here += 1
         counts[C_BY_STATE + 3 * s_eo + s_os] += 1
-        if cst[K_PDE] > 0.5 and under and s_eo == FLYING and g_eo1 - cst[K_FILMS_EO] > \
-                cst[K_PDE_HMAX]:
-            # Wide gap: the quasi-static film is accurate enough there; the PDE rests at
-            # ambient pressure, which is what it would relax to.
-            for i in range(pde_p.shape[0]):
-                pde_p[i] = 1.0
-            fb[FB_DFAIR] = 0.0
-        elif cst[K_PDE] > 0.5 and under and s_eo == FLYING:
-            films = cst[K_FILMS_EO]
-            hc0 = max(y_n_prev_gap - films, 1e-10)
-            hcg = max(g_eog - films, 1e-10)
-            hc1 = max(g_eo1 - films, 1e-10)
-            p_new, ok_p = air_pde_step(pde_p, pde_r, hc0, hcg, hc1, h_prev, pde_par[PP_R0],
-                                       pde_par[PP_HLO], pde_par[PP_MU], pde_par[PP_PA],
-                                       pde_par[PP_LAM], log_d, qp, SCHEME_TRBDF2)
-            if ok_p:
-                for i in range(pde_p.shape[0]):
-                    pde_p[i] = p_new[i]
-                gq, _ = air_qs_damping(hc1, air[0], air[1], air[2], air[3])
-                fb[FB_DFAIR] = air_pde_force(pde_p, pde_r, pde_par[PP_PA]) - gq * gd_eo1
-            else:
-                for i in range(pde_p.shape[0]):
-                    pde_p[i] = 1.0
-                fb[FB_DFAIR] = 0.0
+        if cst[K_PDE] > 0.5 and under and s_eo == FLYING:
+            _air_pde_update(pde_p, pde_r, pde_par, log_d, qp, fb, cst, air, y_n_prev_gap,
+                            g_eog, g_eo1, gd_eo1, h_prev)
         changed = False
         if which >= 0 or (under and _fired(s_eo, g_eo1, p_eo)) or _fired(s_os, g_os1, p_os):
-            if under:
-                new = settle_state(s_eo, g_eo1, p_eo)
-                if new != s_eo:
-                    energy[E_TRANSITION] += potential(s_eo, g_eo1, p_eo) - potential(new, g_eo1,
-                                                                                      p_eo)
-                    if new == CONTACT:
-                        vi_eo = contact_entry_speed(gd_eo1)
-                    n_e = write_event(events, n_e, t, 0, s_eo, new, vi_eo)
-                    s_eo = new
-                    # The film is flooded or squeezed out: ambient pressure when it reopens.
-                    for i in range(pde_p.shape[0]):
-                        pde_p[i] = 1.0
-                    fb[FB_DFAIR] = 0.0
-                    changed = True
-            new = settle_state(s_os, g_os1, p_os)
-            if new != s_os:
-                energy[E_TRANSITION] += potential(s_os, g_os1, p_os) - potential(new, g_os1, p_os)
-                if new == CONTACT:
-                    vi_os = contact_entry_speed(-v_1)  # ġ_os = −v_o
-                n_e = write_event(events, n_e, t, 1, s_os, new, vi_os)
-                s_os = new
-                changed = True
+            s_eo, s_os, vi_eo, vi_os, n_e, changed = _settle_transitions(
+                t, under, s_eo, s_os, vi_eo, vi_os, g_eo1, gd_eo1, g_os1, v_1, p_eo, p_os,
+                energy, events, n_e, pde_p, fb)
         if changed:
             counts[C_EVENTS] += 1
             have_a = False
@@ -707,7 +771,7 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fb, om_n, b, gam, phic, resc, 
             # Restart conservatively after a discontinuity.
             h = max(min(h, 1e-8), cst[K_HMIN])
         else:
-            h *= min(5.0, max(0.2, 0.9 * max(err, 1e-10) ** (-1.0 / 3.0)))
+            h = _grown_step(h, err)
         h = min(h, cst[K_HMAX])
     sph[0], sph[1] = y_n, v_n
     ist[0], ist[1], ist[2], ist[3] = s_eo, s_os, vi_eo, vi_os

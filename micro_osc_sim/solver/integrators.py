@@ -1,0 +1,165 @@
+"""One interface for the three integrators of the coupled model (diffrax / solve_ivp style).
+
+Every integrator takes the same inputs — the Model, the integrator's working state
+(``SegmentWork``, updated in place), the segment's inputs (``solver.state.SegmentInputs``),
+the segment constants ``cst`` (``solver.layout`` K_*), the segment end and the sample grid —
+and returns the same ``SegmentResult``: status, time reached, sample rows (``layout`` S_*),
+event rows (t, interface, old, new, v_imp) and the next sample index; counters go to
+``work.counters`` (``layout.Counters``). The Simulator picks one by ``model.solver.method``
+(``INTEGRATORS``) and calls ``advance`` until the status is DONE.
+
+- ``TRBDF2`` ("adaptive"): exact beam + TR-BDF2 sphere, error control, events located
+  (``solver.trbdf2``); the only one that integrates the energy balance and the air-film PDE.
+- ``FixedStep`` ("fixed"): the paper's fixed step with held forces (``solver.fixed``).
+- ``Reference`` ("reference"): SciPy's Radau with located events (``solver.reference``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from micro_osc_sim.solver import layout as L
+from micro_osc_sim.solver.state import CoupledState, SegmentInputs
+
+# Stand-in air table when a scene has no air film (never evaluated: air flags are off).
+NO_AIR = (0.0, 1.0, np.zeros(2), np.zeros(2))
+# Event rows one call can return before it hands back (STATUS_FULL).
+EVENT_ROWS = 64
+
+
+@dataclass
+class SegmentWork:
+    """The integrator's working state, updated in place (SI; docs/coupled_model.md).
+
+    q, qd, z: beam; sph = [y_o, v_o]; ist = [s_eo, s_os, v_imp_eo, v_imp_os]; fb: coupling
+    force block (layout FB_*); h = [step to try, event-retry flag]; pde_p: air-film PDE
+    pressure; energy (layout E_*); counters; ladder: the TR-BDF2 step cache (valid for one
+    contact point).
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    z: np.ndarray
+    sph: np.ndarray
+    ist: np.ndarray
+    fb: np.ndarray
+    h: np.ndarray
+    pde_p: np.ndarray
+    energy: np.ndarray
+    counters: L.Counters
+    ladder: tuple
+
+
+@dataclass
+class SegmentResult:
+    """What one call produced: status (layout STATUS_*), t reached (s), sample rows (n, N_SCOL),
+    event rows (k, N_EVCOL), the next laser sample index, and ``failure``: what went wrong
+    when the status is FAIL."""
+
+    status: int
+    t: float
+    rows: np.ndarray
+    events: np.ndarray
+    k_next: int
+    failure: tuple = ("", "")
+
+
+def _buffers(t: float, t_end: float, dt_sample: float, h_max: float) -> tuple:
+    # Room for every sample up to t_end (a step never stops halfway through its samples), in
+    # blocks of at most ~64k rows.
+    cap = min(int((t_end - t) / dt_sample) + 8, 65536) + int(h_max / dt_sample) + 8
+    return np.empty((cap, L.N_SCOL)), np.empty((EVENT_ROWS, L.N_EVCOL)), cap
+
+
+class TRBDF2:
+    """The default integrator (solver.method = "adaptive")."""
+
+    name = "adaptive"
+    tracks_energy = True
+
+    def advance(self, model, work: SegmentWork, inputs: SegmentInputs, cst: np.ndarray,
+                t: float, t_end: float, k_next: int, dt_sample: float) -> SegmentResult:
+        from micro_osc_sim.solver.trbdf2 import coupled_segment
+
+        beam = model.beam
+        air = model.air if model.air is not None else NO_AIR
+        buf, evb, cap = _buffers(t, t_end, dt_sample, cst[L.K_HMAX])
+        status, t_r, n_s, n_e, k = coupled_segment(
+            t, t_end, work.q, work.qd, work.z, work.sph, work.ist, work.fb, beam.omega,
+            beam.piezo_coupling, beam.base_coupling, inputs.phi_c, inputs.res_c, inputs.phi_l,
+            inputs.res_l, inputs.hr, inputs.hi, inputs.smat, cst, model.p_eo, model.p_os, air,
+            work.h, k_next, dt_sample, buf, cap, evb, EVENT_ROWS, work.energy,
+            work.counters.array, work.pde_p, model.air_pde.r, model.air_pde.params,
+            model.qp_log_d, model.qp, work.ladder)
+        return SegmentResult(int(status), float(t_r), buf[:n_s], evb[:n_e], int(k),
+                             ("Newton iteration of the implicit step",
+                              "no convergence at the smallest step"))
+
+
+class FixedStep:
+    """The paper's method (solver.method = "fixed"): fixed step dt_fixed, held forces."""
+
+    name = "fixed"
+    tracks_energy = False
+
+    def advance(self, model, work: SegmentWork, inputs: SegmentInputs, cst: np.ndarray,
+                t: float, t_end: float, k_next: int, dt_sample: float) -> SegmentResult:
+        from micro_osc_sim.solver.fixed import fixed_segment
+
+        beam = model.beam
+        air = model.air if model.air is not None else NO_AIR
+        buf, evb, cap = _buffers(t, t_end, dt_sample, cst[L.K_HMAX])
+        dt = model.solver.dt_fixed
+        status, t_r, n_s, n_e, k = fixed_segment(
+            t, t_end, dt, work.q, work.qd, work.z, work.sph, work.ist, work.fb, beam.omega,
+            beam.piezo_coupling, beam.base_coupling, inputs.phi_c, inputs.res_c, inputs.phi_l,
+            inputs.res_l, inputs.hr, inputs.hi, cst, model.p_eo, model.p_os, air, k_next,
+            dt_sample, buf, cap, evb, EVENT_ROWS, work.counters.array)
+        return SegmentResult(int(status), float(t_r), buf[:n_s], evb[:n_e], int(k),
+                             (f"sphere position y_o = {work.sph[0]!r} m",
+                              f"the fixed-step method went unstable at dt = {dt} s"))
+
+
+class Reference:
+    """SciPy's Radau with located events (solver.method = "reference"), at solver.rtol."""
+
+    name = "reference"
+    tracks_energy = False
+
+    def advance(self, model, work: SegmentWork, inputs: SegmentInputs, cst: np.ndarray,
+                t: float, t_end: float, k_next: int, dt_sample: float) -> SegmentResult:
+        from micro_osc_sim.samples import last_sample_index
+        from micro_osc_sim.solver.reference import reference_run
+
+        st = CoupledState(t, work.q, work.qd, work.z, float(work.sph[0]), float(work.sph[1]),
+                          int(work.ist[0]), int(work.ist[1]), float(work.ist[2]),
+                          float(work.ist[3]))
+        r = reference_run(model, st, inputs, t_end, sample_dt=dt_sample,
+                          rtol=model.solver.rtol)
+        f = r["final"]
+        work.q[:], work.qd[:], work.z[:] = f.q, f.qd, f.z
+        work.sph[:] = (f.y_o, f.v_o)
+        work.ist[:] = (f.s_eo, f.s_os, f.v_imp_eo, f.v_imp_os)
+        work.counters.array[L.C_STEPS] += int(r["nfev"])
+        impacts = {(round(te, 15), i): v for te, i, v in r["impacts"]}
+        events = np.array([(te, 0 if i == "eo" else 1, old, new,
+                            impacts.get((round(te, 15), i), 0.0))
+                           for te, i, old, new in r["events"]], float).reshape(-1, L.N_EVCOL)
+        ts = np.asarray(r["t"])
+        rows = np.column_stack([ts, r["y_laser"], r["y_b"], r["y_o"], r["v_o"], r["g_eo"],
+                                r["g_os"], r["F_eo"], r["F_os"], r["s_eo"], r["s_os"]])
+        k = last_sample_index(float(ts[-1]), dt_sample) + 1 if len(ts) else k_next
+        return SegmentResult(L.STATUS_DONE, float(t_end), rows, events, k)
+
+
+INTEGRATORS = {"adaptive": TRBDF2, "fixed": FixedStep, "reference": Reference}
+
+
+def integrator_for(method: str):
+    """The integrator of a scene's ``solver.method``."""
+    try:
+        return INTEGRATORS[method]()
+    except KeyError:
+        raise ValueError(f"solver.method = {method!r}: one of {sorted(INTEGRATORS)}") from None
