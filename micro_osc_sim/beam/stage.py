@@ -152,7 +152,7 @@ class Stage:
 
     def moving_axes(self, t: float) -> str:
         """The axes ("x", "y", "z") with a piece running at time t (s), "" at rest."""
-        return "".join(name for name, ps in zip("xyz", self._pieces)
+        return "".join(name for name, ps in zip("xyz", self._pieces, strict=True)
                        if ps and t < ps[-1].t0 + ps[-1].duration)
 
     def stop_time(self) -> float:
