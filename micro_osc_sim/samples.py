@@ -89,11 +89,10 @@ class Samples:
         blocks = [b for b in blocks if len(b)]
         if not blocks:
             return Samples.empty(evs)
-        if len(blocks) == 1 and events is None:
-            return blocks[0]
         if len(blocks) == 1:
-            b = blocks[0]
-            return Samples(**{f: getattr(b, f) for f in SAMPLE_FIELDS}, events=evs)
+            # The block is the advance's own (made for this call): hand it on with the events.
+            blocks[0].events = evs
+            return blocks[0]
         return Samples(**{f: np.concatenate([getattr(b, f) for b in blocks])
                           for f in SAMPLE_FIELDS}, events=evs)
 

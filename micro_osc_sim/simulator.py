@@ -569,7 +569,11 @@ class Simulator:
         """StageState.moving at the sample times ts (s): a read-only constant view at rest."""
         t_stop = self.stage.stop_time()
         if len(ts) == 0 or t_stop <= ts[0]:
-            return _constant_rows(np.zeros(1, bool), len(ts))[:, 0]
+            key = ("moving", len(ts))
+            col = self._const_cache.get(key)
+            if col is None:
+                col = self._const_cache[key] = _constant_rows(np.zeros(1, bool), len(ts))[:, 0]
+            return col
         return ts < t_stop
 
     def _constant_columns(self, n: int, values: tuple, states: tuple) -> tuple:
