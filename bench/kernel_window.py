@@ -1,0 +1,59 @@
+"""Wall time of the 17.9 ms contact window and the share of it inside the TR-BDF2 kernel.
+
+    .venv/bin/python bench/kernel_window.py [--reps N]
+
+For paper_5v, paper_10v and paper_20v at default fidelity: the best of N runs of advancing
+0.0121 → 0.030 s (after the approach), total wall and the time inside
+``solver.trbdf2.coupled_segment`` (timed by wrapping it), in ms, printed as JSON. To compare
+two versions of the code side by side, run it alternately in two checkouts
+(``PYTHONPATH=CHECKOUT .venv/bin/python bench/kernel_window.py``) and compare the best times.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import micro_osc_sim.solver.trbdf2 as tb
+from micro_osc_sim.scene.load import load_scene
+from micro_osc_sim.simulator import Simulator
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reps", type=int, default=8)
+    args = ap.parse_args()
+    inner = tb.coupled_segment
+    spent = [0.0]
+
+    def timed(*a):
+        t0 = time.perf_counter()
+        r = inner(*a)
+        spent[0] += time.perf_counter() - t0
+        return r
+
+    tb.coupled_segment = timed  # looked up at call time by the integrator
+    out = {}
+    try:
+        for name in ("paper_5v", "paper_10v", "paper_20v"):
+            best_k = best_w = float("inf")
+            for _ in range(args.reps):
+                sim = Simulator(load_scene(name))
+                sim.advance(0.0121)
+                spent[0] = 0.0
+                w0 = time.perf_counter()
+                sim.advance(0.030)
+                best_w = min(best_w, time.perf_counter() - w0)
+                best_k = min(best_k, spent[0])
+            out[name] = {"window_wall_ms": round(best_w * 1e3, 3),
+                         "kernel_ms": round(best_k * 1e3, 3),
+                         "contact_rtf": round((0.030 - 0.0121) / best_w, 3)}
+    finally:
+        tb.coupled_segment = inner
+    print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,64 @@
+"""Trajectories of five configurations, to check that a refactor changed nothing, bit for bit.
+
+    .venv/bin/python bench/trajectory_digest.py OUT.npz          # write
+    .venv/bin/python bench/trajectory_digest.py A.npz --compare B.npz
+
+Runs the whole 30 ms of paper_5v and paper_20v (default), paper_5v with the fixed step
+(2e-8 s, to 12.3 ms), paper_10v with the energy balance and paper_5v with the air-film PDE, and
+stores y_o, the laser reading and F_b per sample and the energy residual. ``--compare`` prints
+the largest |difference| of each array (0.0 = bit-identical). Run it in two checkouts with
+``PYTHONPATH=CHECKOUT`` to compare versions.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+CASES = [("paper_5v", []), ("paper_20v", []),
+         ("paper_5v", ["solver.method=fixed", "solver.dt_fixed=2e-8"]),
+         ("paper_10v", ["solver.energy_balance=true"]), ("paper_5v", ["model.air_film=pde"])]
+
+
+def write(path: str) -> None:
+    from micro_osc_sim.scene.load import load_scene
+    from micro_osc_sim.simulator import Simulator
+
+    out = {}
+    for name, ov in CASES:
+        sim = Simulator(load_scene(name, ov))
+        s = sim.run(0.0123 if "solver.method=fixed" in ov else None)
+        key = name + "_".join(ov)
+        out[key + ":y_o"], out[key + ":laser"], out[key + ":F"] = s.y_o, s.laser, s.F_eo
+        out[key + ":res"] = np.array([sim.energy_report()["residual"]])
+    np.savez(path, **out)
+
+
+def compare(a: str, b: str) -> int:
+    x, y = np.load(a), np.load(b)
+    worst = 0.0
+    for k in x.files:
+        if x[k].shape != y[k].shape:
+            print(f"{k}: shapes differ {x[k].shape} vs {y[k].shape}")
+            return 1
+        d = float(np.nanmax(np.abs(x[k] - y[k]))) if np.isfinite(x[k]).any() else 0.0
+        worst = max(worst, d)
+        print(f"{k}: max |difference| {d:.3g}")
+    print(f"largest difference {worst:.3g}")
+    return 0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("out")
+    ap.add_argument("--compare")
+    args = ap.parse_args()
+    if args.compare:
+        return compare(args.out, args.compare)
+    write(args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
