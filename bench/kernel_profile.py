@@ -18,6 +18,7 @@ import json
 import math
 import time
 
+from kernel_window import kernel_timer  # bench/ is on sys.path when a script runs
 from numba import njit
 
 import micro_osc_sim.simulator as simulator
@@ -70,24 +71,12 @@ def _per_call_us(fn, *args, n=20000):
 
 
 def _kernel_per_attempt(rtol: str) -> dict:
-    inner = tb.coupled_segment
-    spent = [0.0]
-
-    def timed(*a):
-        t0 = time.process_time()
-        r = inner(*a)
-        spent[0] += time.process_time() - t0
-        return r
-
-    simulator.tb.coupled_segment = timed
-    try:
+    with kernel_timer(time.process_time) as spent:
         sim = simulator.Simulator(load_scene("paper_20v", [f"solver.rtol={rtol}"]))
         sim.advance(0.0121)
         spent[0] = 0.0
         c0 = sim.counters.array.copy()
         sim.advance(0.0141)
-    finally:
-        simulator.tb.coupled_segment = inner
     d = sim.counters.array - c0
     attempts = int(d[L.C_STEPS] + d[L.C_REJECT])
     return {"rtol": float(rtol), "attempts": attempts, "accepted": int(d[L.C_STEPS]),

@@ -14,28 +14,38 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from contextlib import contextmanager
 
 import micro_osc_sim.solver.trbdf2 as tb
 from micro_osc_sim.scene.load import load_scene
 from micro_osc_sim.simulator import Simulator
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--reps", type=int, default=8)
-    args = ap.parse_args()
+@contextmanager
+def kernel_timer(clock=time.perf_counter):
+    """Within the block, ``coupled_segment`` calls add their ``clock`` time (s) to spent[0]."""
     inner = tb.coupled_segment
     spent = [0.0]
 
     def timed(*a):
-        t0 = time.perf_counter()
+        t0 = clock()
         r = inner(*a)
-        spent[0] += time.perf_counter() - t0
+        spent[0] += clock() - t0
         return r
 
     tb.coupled_segment = timed  # looked up at call time by the integrator
-    out = {}
     try:
+        yield spent
+    finally:
+        tb.coupled_segment = inner
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reps", type=int, default=8)
+    args = ap.parse_args()
+    out = {}
+    with kernel_timer() as spent:
         for name in ("paper_5v", "paper_10v", "paper_20v"):
             best_k = best_w = float("inf")
             for _ in range(args.reps):
@@ -49,8 +59,6 @@ def main() -> int:
             out[name] = {"window_wall_ms": round(best_w * 1e3, 3),
                          "kernel_ms": round(best_k * 1e3, 3),
                          "contact_rtf": round((0.030 - 0.0121) / best_w, 3)}
-    finally:
-        tb.coupled_segment = inner
     print(json.dumps(out))
     return 0
 

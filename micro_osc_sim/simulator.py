@@ -37,7 +37,7 @@ from micro_osc_sim.sensors.laser import LaserMeter
 from micro_osc_sim.solver import layout as L
 from micro_osc_sim.solver import trbdf2 as tb
 from micro_osc_sim.solver.energy import stored_energy
-from micro_osc_sim.solver.equations import potential, substrate_gap
+from micro_osc_sim.solver.equations import beam_y, endeffector_gap, potential, substrate_gap
 from micro_osc_sim.solver.integrators import NO_AIR, SegmentWork, integrator_for
 from micro_osc_sim.solver.layout import N_ENERGY, N_FB, PP_HLO, PP_MU, PP_PA, PP_R0, Counters
 from micro_osc_sim.solver.model import AIR_OFF, AIR_PDE, G_GRAVITY, Model, build_model
@@ -408,8 +408,7 @@ class Simulator:
 
     def _y_laser_now(self) -> float:
         u, _, _ = self.stage.state(self.t)
-        w = float(self._phi_l @ self.q + self._res_l @ self.z)
-        return u[1] + w
+        return float(beam_y(float(u[1]), self._phi_l, self.q, self._res_l, self.z))
 
     # ----------------------------------------------------------------- time
     def advance(self, t_end: float) -> Samples:
@@ -556,7 +555,7 @@ class Simulator:
         present = self.model.sphere_present
         moving = self.stage.moving(self.t)
         y_o, zero, g_os, f_os, nan, stage, s_eo, s_os, ok = self._constant_columns(
-            n, (self.y_o, 0.0, self.model.y_s - r0 - self.y_o,
+            n, (self.y_o, 0.0, substrate_gap(self.model.y_s, r0, self.y_o),
                 self._rest_force_os if present else 0.0, math.nan,
                 *((0.0, 0.0, 0.0) if moving else pos)), (self.s_eo, self.s_os, 0))
         if moving:
@@ -641,12 +640,10 @@ class Simulator:
         return cst
 
     def _stored(self, cst) -> float:
-        y_b = self.stage.state(self.t)[0][1] + float(self._phi_c @ self.q + self._res_c @ self.z)
-        r0 = self.model.r0
-        parts = stored_energy(self.q, self.qd, self.z, self.y_o, self.v_o,
-                                 self.model.beam.omega, self._smat, cst, self.s_eo, self.s_os,
-                                 self.y_o - r0 - y_b, self.model.y_s - r0 - self.y_o,
-                                 self.model.p_eo, self.model.p_os)
+        m = self.model
+        parts = stored_energy(self.q, self.qd, self.z, self.y_o, self.v_o, m.beam.omega,
+                              self._smat, cst, self.s_eo, self.s_os, self._eo_gap_now(),
+                              substrate_gap(m.y_s, m.r0, self.y_o), m.p_eo, m.p_os)
         return float(sum(parts))
 
     def _advance_coupled(self, t_next: float) -> Samples:
@@ -747,8 +744,8 @@ class Simulator:
     def _eo_gap_now(self, stage_pos=None) -> float:
         """g_eo (m) now, for the stage at ``stage_pos`` (default: where it is)."""
         u = self.stage.state(self.t)[0] if stage_pos is None else stage_pos
-        y_b = u[1] + float(self._phi_c @ self.q + self._res_c @ self.z)
-        return self.y_o - self.model.r0 - y_b
+        y_b = beam_y(float(u[1]), self._phi_c, self.q, self._res_c, self.z)
+        return float(endeffector_gap(self.y_o, self.model.r0, y_b))
 
     def _settle_eo(self, cst) -> None:
         """Make s_eo consistent with the gap at the start of an interaction.
