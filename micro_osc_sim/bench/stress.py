@@ -12,7 +12,7 @@ entry after it: "mid-impact"). ``run_case`` runs it in a forked child with a wal
   and said so), with any number of commands ``rejected`` on the way (CommandError, or a
   pydantic ValidationError for a NaN field, or an Event(kind="rejected"));
 - failures: ``nan`` (a non-finite sample or state), ``energy`` (|energy residual| above
-  ENERGY_TOL that does not converge when rerun at 100× tighter rtol, recursively: see
+  ENERGY_TOL that does not converge when rerun at 100× tighter rtol and atol, recursively: see
   ENERGY_SHRINK; adaptive integrator only), ``exception`` (any other exception type),
   ``scene_rejected`` (a scene inside the documented limits did not load), ``hang`` (wall cap
   exceeded), ``crash`` (the child died, e.g. a segfault).
@@ -325,11 +325,18 @@ def execute(case: Case) -> dict:
     if case.energy_check and not (rel <= case.energy_tol
                                   or abs(res["energy_residual_abs"]) <= ENERGY_ABS_FLOOR):
         # Above the bound the tolerance could allow: the residual must shrink with it.
+        # Both tolerances: the error norm's scale is atol + rtol·L, and where a contact is
+        # small (a 1 µm sphere indents ~1e-10 m) atol dominates it, so tightening rtol alone
+        # changes no step (FOUND_UNDAMPED_1UM: −1.1e-2 at every rtol ≤ 4.5e-11 with atol
+        # 1e-12 m; −1.4e-4 with both tightened 100×).
+        atol = float(scene.solver.atol)
         tight = replace(case, overrides=(*case.overrides,
-                                         f"solver.rtol={rtol * ENERGY_RERUN!r}"))
+                                         f"solver.rtol={rtol * ENERGY_RERUN!r}",
+                                         f"solver.atol={atol * ENERGY_RERUN!r}"))
         r2 = execute(tight)
         rel2 = abs(r2.get("energy_residual", math.nan))
-        res["energy_rerun"] = {"rtol": rtol * ENERGY_RERUN, "outcome": r2["outcome"],
+        res["energy_rerun"] = {"rtol": rtol * ENERGY_RERUN, "atol": atol * ENERGY_RERUN,
+                               "outcome": r2["outcome"],
                                "energy_residual": r2.get("energy_residual", math.nan)}
         # It shrank, or it is within what the tighter tolerance allows (and r2 passed its own
         # check, recursively: down the chain the residual must end below energy_tol).

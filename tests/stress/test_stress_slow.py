@@ -110,11 +110,13 @@ FOUND_15_9_CMDS = [{"t": 0.0, "at": "time", "kind": "approach", "y": 0.0, "relat
 # (simulator.LAG_SETTLE): -8.0e-5 at the approach, -3.2e-6 0.3 ms later. RH 0.05 is now
 # refused at load (the resting capillary pull 63x its first-touch value, scene/validity.py),
 # so the focused test runs the same case at RH 0.5, where the bug was the same (-2.67e-2).
-# FOUND_UNDAMPED_1UM: found by the review's slow run (2026-12-16, after the session's fixes):
-# undamped beam (C = 0, k_mv pinned to the undamped calibration), 1 µm sphere, RH 0.5, 5 V,
-# instantaneous z approach. The residual plateaus at -1.145e-2 (-3.07e-16 J of ~3e-14 J flows)
-# from rtol 4.5e-11 down: a small booking error, not integration error. OPEN (issue 15 item 9),
-# kept failing until diagnosed.
+# FOUND_UNDAMPED_1UM: found by the review's slow run (2026-12-16): undamped beam (C = 0, k_mv
+# pinned to the undamped calibration), 1 µm sphere, RH 0.5, 5 V, instantaneous z approach. Its
+# residual (−5.2e-2 at rtol 4.5e-5) stayed at −1.1e-2 at every rtol down to 4.5e-11: the
+# convergence rerun tightened rtol only, and the error norm's scale atol + rtol·L was the
+# absolute position tolerance 1e-12 m (this sphere indents ~1e-10 m), so no step changed. With
+# atol tightened too (the rerun now scales both) it is −1.4e-4 at 4.5e-7 / 1e-14 m: a
+# tolerance floor of the harness, not a booking error (diagnosis in docs/reliability.md).
 FOUND_UNDAMPED_1UM = {"V_amp": 5.0, "RH": 0.5, "rtol": math.exp(-10.0),
                       "r0": 1.0000000000000004e-06, "approach": "z", "air": "off",
                       "speed": math.inf, "C": 0.0}
@@ -245,3 +247,14 @@ def test_long_run_1s_at_20v_energy():
     assert all(math.isfinite(r) for r in series)
     assert max(abs(r) for r in series) <= ENERGY_TOL, series
     assert rep["piezo_work"] > 0 and rep["dissipated"]["eo_impact"] > 0
+
+
+def test_energy_rerun_tightens_both_tolerances():
+    """FOUND_UNDAMPED_1UM: the convergence rerun scales atol with rtol (tightening rtol alone
+    left the atol-floored error norm, and the −1.1e-2 residual, unchanged) and then closes."""
+    r = run_case(case_from_params({**FOUND_UNDAMPED_1UM, "commands": []}))
+    assert r["outcome"] == "completed", (r["outcome"], r["detail"])
+    rerun = r["energy_rerun"]
+    assert rerun["atol"] == pytest.approx(1e-14) and rerun["rtol"] == pytest.approx(
+        FOUND_UNDAMPED_1UM["rtol"] * 1e-2)
+    assert abs(rerun["energy_residual"]) <= ENERGY_TOL
