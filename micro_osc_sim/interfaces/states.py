@@ -261,18 +261,29 @@ def interface_force(state, g, gdot, v_imp, p):
     if ok:
         f_cap, df_dr2, df_dh = _force_of_r2(g, r2, r0, p[P_RK], p[P_GAMMA])
         dfcap = df_dh + df_dr2 * dr2
+    # The bridge's viscous squeeze, in DIVING and in CONTACT alike: touching asperity tips do
+    # not stop the liquid draining through the roughness layer and out of the annulus around
+    # the contact. In CONTACT the drainage gap stays at the asperity tips' plane (solid gap
+    # max(g, 0), i.e. g + sigma -> sigma: the Hertz indentation flattens the bulk, not the
+    # roughness layer), so the force is continuous across DIVING <-> CONTACT and its only kink
+    # in g is at the located transition g = 0 (docs/physics_interfaces.md "Bridge squeeze in
+    # contact").
+    f_lub = dflub = c_lub = 0.0
+    if ok:
+        g_lub = g if g > 0.0 else 0.0
+        c_lub, dc_dh, dc_dr2 = squeeze_coefficient_partials(g_lub, r2, p[P_MU], r0, p[P_HMIN],
+                                                            int(p[P_LUB_LAW]), p[P_ROUGH])
+        if g <= 0.0:
+            dc_dh = 0.0
+        f_lub = c_lub * gdot
+        dflub = (dc_dh + dc_dr2 * dr2) * gdot
     if state == DIVING:
-        if not ok:
-            return f_cap, dfcap, 0.0
-        c, dc_dh, dc_dr2 = squeeze_coefficient_partials(g, r2, p[P_MU], r0, p[P_HMIN],
-                                                        int(p[P_LUB_LAW]), p[P_ROUGH])
-        dc = dc_dh + dc_dr2 * dr2
-        return f_cap + c * gdot, dfcap + dc * gdot, c
-    # CONTACT
+        return f_cap + f_lub, dfcap + dflub, c_lub
+    # CONTACT: the solid contact (never tensile) plus the bridge's capillary and squeeze forces.
     f_s, k_s, c_s = solid_contact_force(g, gdot, v_imp, p[P_ESTAR], r0, int(p[P_CONTACT_LAW]),
                                         p[P_HC_ALPHA], p[P_CCLOSE], p[P_COPEN],
                                         int(p[P_READING]), p[P_VIMP_MIN])
-    return f_s + f_cap, k_s + dfcap, c_s
+    return f_s + f_cap + f_lub, k_s + dfcap + dflub, c_s + c_lub
 
 
 @njit(cache=True, inline="always")

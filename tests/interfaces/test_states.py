@@ -59,7 +59,7 @@ def test_diving_derivatives(g, gdot):
     _fd_check(S.DIVING, g, gdot, 0.0, P_OS)
 
 
-@pytest.mark.parametrize("g", [-3e-9, -0.5e-9, -1e-7, 0.5e-12])
+@pytest.mark.parametrize("g", [-3e-9, -0.3e-9, -0.7e-9, -1e-7, 0.5e-12])
 @pytest.mark.parametrize("gdot", [-0.02, 0.05])
 @pytest.mark.parametrize("reading,law", [("loading_unloading", "paper_impact"),
                                          ("paper_sign", "paper_impact"),
@@ -69,28 +69,56 @@ def test_contact_derivatives(g, gdot, reading, law):
     _fd_check(S.CONTACT, g, gdot, 0.03, p)
 
 
+def _squeeze(p, g):
+    """c (N s/m) of the bridge at gap g from the lubrication module's own geometry path."""
+    from micro_osc_sim.interfaces.lubrication import squeeze_coefficient
+
+    from micro_osc_sim.interfaces.meniscus import meniscus_geometry_dh
+
+    # r2 at the actual gap, the drainage gap at the asperity tips' plane max(g, 0) + sigma
+    r2 = meniscus_geometry_dh(g, p[S.P_R0], p[S.P_RK], math.acos(p[S.P_COS_T]))[1]
+    return squeeze_coefficient(max(g, 0.0), r2, p[S.P_MU], p[S.P_R0], p[S.P_HMIN],
+                               int(p[S.P_LUB_LAW]), p[S.P_ROUGH])
+
+
 def test_contact_force_is_sum_of_parts():
+    """F = solid (Hertz + damping, cut at 0) + capillary + the bridge squeeze c(g)·ġ."""
     g, v = -3e-9, 0.02
     e_star, r0 = P_OS[S.P_ESTAR], P_OS[S.P_R0]
     f_h = -4 / 3 * e_star * math.sqrt(r0) * 3e-9**1.5
     paper = S.interface_params("os", {"contact_law": "paper_impact"})
+    c_lub = _squeeze(paper, g)
+    assert c_lub > 0.0  # drainage through the roughness layer: c(sigma) finite
     f0 = S.interface_force(S.CONTACT, g, 0.0, v, paper)[0]  # capillary + Hertz
     assert f0 - f_h > 8.8e-5  # capillary around the contact attracts
     f_cap = f0 - f_h
-    # paper impact law, opening slowly: + C_open |v_imp| ġ
+    # paper impact law, opening slowly: + C_open |v_imp| ġ + c ġ
     gdot = 1e-4
     f = S.interface_force(S.CONTACT, g, gdot, v, paper)[0]
-    assert f - f0 == pytest.approx(10.0 * v * gdot, rel=1e-9)
+    assert f - f0 == pytest.approx((10.0 * v + c_lub) * gdot, rel=1e-9)
     # opening fast: the damping would exceed the Hertz force; the solid part is cut at 0 and
-    # only the capillary pulls (a solid contact never pulls)
+    # only the bridge acts: capillary + squeeze (a solid contact never pulls)
     f = S.interface_force(S.CONTACT, g, 0.01, v, paper)[0]
-    assert f == pytest.approx(f_cap, rel=1e-12)
+    assert f == pytest.approx(f_cap + c_lub * 0.01, rel=1e-12)
     # Hunt-Crossley (default): F_H (1 − 1.5 α ġ), independent of v_imp
     alpha = P_OS[S.P_HC_ALPHA]
     for gdot in (-0.01, 0.01):
         for vi in (0.0, v):
             f = S.interface_force(S.CONTACT, g, gdot, vi, P_OS)[0]
-            assert f == pytest.approx(f_cap + f_h * (1 - 1.5 * alpha * gdot), rel=1e-12)
+            assert f == pytest.approx(f_cap + f_h * (1 - 1.5 * alpha * gdot)
+                                      + _squeeze(P_OS, g) * gdot, rel=1e-12)
+
+
+@pytest.mark.parametrize("law", ["hunt_crossley", "paper_impact"])
+@pytest.mark.parametrize("gdot", [-0.03, 0.01])
+def test_force_continuous_at_touch(law, gdot):
+    """At g = 0 the DIVING and CONTACT forces agree (both laws' solid parts vanish at δ = 0,
+    the squeeze carries on): no force jump at the transition either way."""
+    p = S.interface_params("os", {"contact_law": law})
+    f_d = S.interface_force(S.DIVING, 1e-15, gdot, 0.0, p)[0]
+    f_c = S.interface_force(S.CONTACT, -1e-15, gdot, 0.0, p)[0]
+    assert abs(_squeeze(p, 0.0) * gdot) > 1e-3 * abs(f_d)  # the squeeze matters here
+    assert f_c == pytest.approx(f_d, rel=1e-5)  # the rest: F_cap, F_H over 2e-15 m
 
 
 @pytest.mark.parametrize("state,g", [(S.DIVING, 5e-9), (S.DIVING, 1e-9), (S.CONTACT, -3e-9),

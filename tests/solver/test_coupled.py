@@ -37,7 +37,10 @@ def test_default_integrator_agrees_with_radau(volts, references):
     # atol 1e-16 m: the nearly elastic default contact rings at ~3e6 rad/s while the sphere is
     # pinched, and the release that follows amplifies a 1e-12 m (default atol) error into µs
     # of event time (tests/solver/test_reference.py::test_paper_approach).
-    sim = _after_approach(volts, ["solver.rtol=1e-9", "solver.atol=1e-16"])
+    # rtol 1e-10: with the bridge squeeze in CONTACT the sphere leaves the pinch through two
+    # overdamped films (c/m ~ 1e8 1/s), and a 540 µs flight then amplifies its release time
+    # error ~40x; at 1e-9 the re-contact was 0.25 µs off, the release events 1e-8 s.
+    sim = _after_approach(volts, ["solver.rtol=1e-10", "solver.atol=1e-17"])
     s = sim.advance(T_APPROACH + WINDOW)
     np.testing.assert_allclose(s.t, ref["t"], rtol=0, atol=1e-15)
     assert normalised_rms_error(s.y_laser, ref["y_laser"]) <= 1e-3
@@ -65,7 +68,10 @@ def test_error_falls_as_tolerance_tightens(volts, references):
     # and the whole range must lower it tenfold.
     assert all(b < 1.25 * a for a, b in zip(errs, errs[1:], strict=False)), errs
     assert errs[-1] < errs[0] / 10, errs
-    assert errs[0] < 0.05 and errs[-1] < 2e-4
+    # errs[-1]: 3.5e-4 at 5 V and < 2e-4 at 20 V with the squeeze in CONTACT (before it: both
+    # < 2e-4): the pinched phase is now overdamped (two squeeze films, c/m ~ 1e8 1/s), and
+    # the release timing carries the error.
+    assert errs[0] < 0.05 and errs[-1] < 5e-4
 
 
 def test_events_are_located_on_their_thresholds():
