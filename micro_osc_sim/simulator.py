@@ -65,6 +65,8 @@ REST_SPEED, REST_OFFSET = 1e-6, 1e-11
 # A hovering end-effector is skipped only while its air gap stays above this (m): nowhere near
 # a bridge.
 HOVER_MIN_AIR_GAP = 1e-8
+#: Fewest steps per drive period while interacting (the h bound below, segment_constants).
+STEPS_PER_DRIVE_PERIOD = 20
 # First step (in units of the Kelvin–Voigt C) of a coupled segment whose residual-lag forcing
 # jumped: the 3-node energy quadrature integrates e^{−2τ/C} to 4e-5 at h = C/4.
 LAG_FIRST_STEP = 0.25
@@ -649,7 +651,7 @@ class Simulator:
         # coupling force is linear within a stage and the energy diagnostic integrates powers
         # that oscillate at twice the drive frequency. (1/10 was tried with the balance off:
         # more rejected steps and Newton failures, no fewer attempts on paper_20v.)
-        cst[L.K_HMAX] = min(so.dt_max, 2 * math.pi / self._om_d / 20)
+        cst[L.K_HMAX] = min(so.dt_max, 2 * math.pi / self._om_d / STEPS_PER_DRIVE_PERIOD)
         cst[L.K_ENERGY] = 1.0 if so.energy_balance else 0.0
         cst[L.K_TREF], cst[L.K_UY0], cst[L.K_VY0], cst[L.K_AY] = (self.t, pos[1], vel[1],
                                                                       acc[1])
