@@ -35,6 +35,9 @@ VARIANTS: dict[str, tuple[list[str], str]] = {
     "roughness_3nm": (["contact.roughness=3e-9"], "roughness 3 nm"),
     "h_min_only": (["contact.roughness=0.0"], "no roughness: the first round's bare floor "
                    "h_min = 0.5 nm"),
+    "squeeze_diving_only": (["contact.squeeze_in_contact=false"],
+                            "the bridge squeeze only while the solids are apart (DIVING), as "
+                            "PHYSICS.md §6's table; the first round's and issue 13's law"),
     "printed_lubrication": (["contact.lubrication_law=printed"],
                             "the paper's printed eq. 27 (overestimates the squeeze by 1 + 2h/s)"),
     "rh_0.7": (["fluid.relative_humidity=0.7"], "RH 0.7 (r_K = 1.5 nm: bridges form only "

@@ -94,7 +94,8 @@ P_LUB_LAW = 27      # lubrication law: 0 = reynolds (correct integral), 1 = prin
 P_ROUGH = 28        # hydrodynamic roughness sigma of the squeeze gap, m
 P_CONTACT_LAW = 29  # contact damping law: 0 = hunt_crossley, 1 = paper_impact
 P_HC_ALPHA = 30     # Hunt-Crossley damping factor alpha, s/m
-N_PARAMS = 31
+P_SQUEEZE_CONTACT = 31  # 1: the bridge squeeze acts in CONTACT too (default); 0: DIVING only
+N_PARAMS = 32
 
 #: Named defaults (SI) of the builder; PHYSICS.md §2.
 DEFAULTS: dict[str, float | str] = {
@@ -104,7 +105,7 @@ DEFAULTS: dict[str, float | str] = {
     "C_close": 1.0, "C_open": 10.0, "damping_reading": "loading_unloading",
     "hysteresis_band": 1e-12, "v_imp_min": 0.0, "after_liftoff": "air",
     "lubrication_law": "reynolds", "roughness": ROUGHNESS_DEFAULT,
-    "contact_law": "hunt_crossley", "hc_alpha": 0.1,
+    "contact_law": "hunt_crossley", "hc_alpha": 0.1, "squeeze_in_contact": 1.0,
 }
 #: Optional key: "r_K" (m) overrides the Kelvin radius computed from V_m, gamma, theta_c, T, RH.
 AFTER_LIFTOFF = ("none", "air")
@@ -176,6 +177,7 @@ def interface_params(interface: str, values: Mapping[str, float | str] | None = 
     p[P_ROUGH] = float(v["roughness"])
     p[P_CONTACT_LAW] = float(CONTACT_LAWS.index(v["contact_law"]))
     p[P_HC_ALPHA] = float(v["hc_alpha"])
+    p[P_SQUEEZE_CONTACT] = 1.0 if float(v["squeeze_in_contact"]) else 0.0
     h_r = float(rupture_gap(r0, r_k, theta)) if r_k > 0.0 else -2.0 * r0
     p[P_HRUPT] = h_r
     g_enter = min(films, h_r) - band
@@ -269,7 +271,7 @@ def interface_force(state, g, gdot, v_imp, p):
     # in g is at the located transition g = 0 (docs/physics_interfaces.md "Bridge squeeze in
     # contact").
     f_lub = dflub = c_lub = 0.0
-    if ok:
+    if ok and (state == DIVING or p[P_SQUEEZE_CONTACT] > 0.5):
         g_lub = g if g > 0.0 else 0.0
         c_lub, dc_dh, dc_dr2 = squeeze_coefficient_partials(g_lub, r2, p[P_MU], r0, p[P_HMIN],
                                                             int(p[P_LUB_LAW]), p[P_ROUGH])

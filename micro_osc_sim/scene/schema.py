@@ -199,6 +199,10 @@ class ContactCfg(Strict):
     roughness: float = F(1.0e-9, "m", "hydrodynamic roughness: the squeeze film drains at the "
                          "asperity-tip gap + this (regularises the lubrication singularity, "
                          "docs/release.md)", ge=0, le=1e-7)
+    squeeze_in_contact: bool = Field(
+        True, description="the bridge squeeze also acts while the solids touch (drainage "
+        "through the roughness layer, c(roughness)); false: DIVING only, as PHYSICS.md §6 "
+        "(docs/physics_interfaces.md 'Bridge squeeze in contact')")
     h_min: float = F(0.5e-9, "m", "numerical floor of the squeeze gap (active only where "
                      "gap + roughness is below it)", gt=0, le=1e-7)
     bridge_hysteresis: float = F(1e-12, "m", "band that keeps interface states from chattering",

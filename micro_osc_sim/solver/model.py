@@ -59,6 +59,7 @@ def interface_values(scene: Scene) -> dict:
         "after_liftoff": "air" if scene.model.after_liftoff == "air_film" else "none",
         "contact_law": c.law, "hc_alpha": hunt_crossley_alpha(c.restitution, c.restitution_speed),
         "lubrication_law": c.lubrication_law, "roughness": c.roughness,
+        "squeeze_in_contact": 1.0 if c.squeeze_in_contact else 0.0,
         # The Kelvin radius, or 0 (no bridge) below the molecular size (scene/validity.py).
         **({} if bridge_kelvin_radius(f) > 0.0 else {"r_K": 0.0}),
     }
