@@ -2,9 +2,9 @@
 
     .venv/bin/python bench/tables.py [--dir out/bench]
 
-Reads DIR/<scene>/work_precision.json (``micro-osc-sim bench work-precision``) and DIR/rtf.json
-(``micro-osc-sim bench rtf``) and prints the tables the doc quotes, so every number there comes
-from a file a command wrote.
+Reads DIR/<scene>/work_precision.json (``micro-osc-sim bench work-precision``), DIR/rtf.json
+(``micro-osc-sim bench rtf``) and DIR/node_rtf.json (``bench/node_rtf.py``) and prints the
+tables the doc quotes, so every number there comes from a file a command wrote.
 """
 
 from __future__ import annotations
@@ -18,26 +18,64 @@ def _g(x, fmt=".3g"):
     return "–" if x is None else format(x, fmt)
 
 
+def _events(r: dict) -> tuple[str, str]:
+    """(largest |Δt| s, "missed/extra") of a run's transition match; "–" before issue 16."""
+    ev = r.get("events")
+    if not ev:
+        return "–", "–"
+    return _g(ev.get("max_abs_dt_s"), ".2e"), f"{ev['missed']}/{ev['extra']}"
+
+
+def _speed_line(s: dict, label: str) -> str:
+    """One "at error 1 %" line of a speed_ratios block."""
+    at = s["wall_at_target"]
+    sp = s["default_speedup_vs_fastest_scipy"]
+    return (f"At {label} error {s['target_error']:g}: " + ", ".join(
+        f"{m} {_g(v['wall_s'])} s ({v['kind']})" for m, v in sorted(at.items())) +
+        f"; fastest SciPy {s['fastest_scipy']}: default "
+        f"{'–' if sp is None else f'{sp:.1f}×'} faster ({s['speedup_kind']}).")
+
+
+def _brackets(s: dict) -> str:
+    """Which runs the default's and the fastest SciPy method's walls at the target come from."""
+    parts = []
+    for m in ("default", s.get("fastest_scipy")):
+        at = s["wall_at_target"].get(m) if m else None
+        if at and at.get("bracket"):
+            pts = " and ".join(f"{k} = {v:g} (error {p['error']:.3g}, {p['wall_s']:.3g} s)"
+                               for p in at["bracket"] for k, v in p["setting"].items())
+            parts.append(f"{m} from {pts}")
+    return "; ".join(parts)
+
+
 def work_precision_tables(d: dict) -> str:
-    """The per-run table and the speed-at-1 % line of one scene's work_precision.json."""
+    """The per-run table and the speed-at-1 % lines of one scene's work_precision.json."""
     w = d["window"]
+    n_ref = len(d["reference"].get("transitions", [])) or d["reference"].get("n_transitions")
     lines = [f"### {d['scene']} ({w['duration'] * 1e3:g} ms after {w['t_start']:g} s, error on "
              f"the {w['sample_rate']:g} Hz grid)", "",
              f"Reference: {d['reference']['method']} rtol {d['reference']['rtol']:g}, "
-             f"{d['reference']['wall_s']:.1f} s when computed. Load average "
+             f"{d['reference']['wall_s']:.1f} s when computed, {n_ref} transitions. Load average "
              f"{d['machine']['loadavg'][0]:.2f} → {d['machine'].get('loadavg_end', ['?'])[0]:.2f}.",
-             "", "| method | setting | wall (s) | RTF | error | status | detail |",
-             "|---|---|---|---|---|---|---|"]
+             "", "| method | setting | wall (s) | RTF | laser error | y_o error | g_os error | "
+             "largest Δt (s) | missed/extra | status | detail |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in d["runs"]:
         setting = ", ".join(f"{k} = {v:g}" for k, v in r["setting"].items())
+        dt, me = _events(r)
         lines.append(f"| {r['method']} | {setting} | {_g(r['wall_s'])} | {_g(r['rtf'])} | "
-                     f"{_g(r['error'], '.2e')} | {r['status']} | {r.get('detail', '')[:70]} |")
-    s = d["speed_ratios"]
-    at = s["wall_at_target"]
-    lines += ["", f"At error {s['target_error']:g}: " + ", ".join(
-        f"{m} {v['wall_s']:.3g} s ({v['kind']})" for m, v in sorted(at.items())) +
-        f"; fastest SciPy {s['fastest_scipy']}: default "
-        f"{s['default_speedup_vs_fastest_scipy']:.1f}× faster ({s['speedup_kind']})."]
+                     f"{_g(r['error'], '.2e')} | {_g(r.get('error_y_o'), '.2e')} | "
+                     f"{_g(r.get('error_g_os'), '.2e')} | {dt} | {me} | {r['status']} | "
+                     f"{r.get('detail', '')[:60]} |")
+    by = d.get("speed_ratios_by_metric") or {"laser": d["speed_ratios"]}
+    lines.append("")
+    for metric, s in by.items():
+        label = "worst (max of laser, y_o)" if metric == "worst" else metric
+        lines.append(_speed_line(s, label))
+        b = _brackets(s)
+        if b and s["speedup_kind"] == "interpolated":
+            lines.append(f"  (log-log between: {b})")
+        lines.append("")
     return "\n".join(lines)
 
 
@@ -66,6 +104,25 @@ def rtf_table(d: dict) -> str:
     return "\n".join(lines)
 
 
+def node_rtf_table(d: dict) -> str:
+    """The node's achieved RTF in contact (node_rtf.json) per scene and window."""
+    lines = ["| scene | real_time_factor | contact window (s) | node achieved RTF | bare Simulator "
+             "RTF | node / bare | verdict |", "|---|---|---|---|---|---|---|"]
+    target = d.get("target_rtf", 2.0)
+    for scene, rows in d["scenes"].items():
+        for r in rows["rtf0"]:
+            met = "met" if (r["achieved_rtf"] or 0.0) >= target else "not met"
+            lines.append(f"| {scene} | 0 | {r['span_s']:g} | {_g(r['achieved_rtf'])} | "
+                         f"{_g(r['bare_rtf'])} | {_g(r['node_over_bare'])} | ≥ {target:g}: "
+                         f"{met} |")
+        r1 = rows["rtf1"]
+        verdict = "keeps up" if r1["keeps_up"] else f"falls behind ({r1['diagnostics_last']})"
+        lines.append(f"| {scene} | 1 | {r1['sim_s']:.3g} | {_g(r1['achieved_rtf'])} | – | – | "
+                     f"{verdict}; {r1['diagnostics_warn']} of {r1['diagnostics_polls']} "
+                     f"diagnostics polls warn |")
+    return "\n".join(lines)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dir", default="out/bench", help="where the benchmarks wrote their JSON")
@@ -75,7 +132,10 @@ def main() -> int:
         print(work_precision_tables(json.loads(p.read_text())), end="\n\n")
     p = root / "rtf.json"
     if p.is_file():
-        print(rtf_table(json.loads(p.read_text())))
+        print(rtf_table(json.loads(p.read_text())), end="\n\n")
+    p = root / "node_rtf.json"
+    if p.is_file():
+        print(node_rtf_table(json.loads(p.read_text())))
     return 0
 
 

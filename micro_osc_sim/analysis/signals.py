@@ -21,6 +21,22 @@ def normalised_rms_error(d: np.ndarray, d_ref: np.ndarray) -> float:
     return num / ac if ac > 0.0 else (0.0 if num == 0.0 else float("inf"))
 
 
+def relative_rms_error(d: np.ndarray, d_ref: np.ndarray) -> float:
+    """RMS(d − d_ref) / RMS(d_ref): the error relative to the signal about zero (–).
+
+    For a quantity whose zero is physical, such as a gap (0 = touching), where removing the
+    mean would discard what matters (docs/error.md). Same shape rule as
+    ``normalised_rms_error``; a zero reference gives 0 for an identical signal, else inf.
+    """
+    d = np.asarray(d, float)
+    d_ref = np.asarray(d_ref, float)
+    if d.shape != d_ref.shape:
+        raise ValueError(f"relative_rms_error: shapes differ {d.shape} vs {d_ref.shape}")
+    num = float(np.sqrt(np.mean((d - d_ref) ** 2)))
+    den = float(np.sqrt(np.mean(d_ref ** 2)))
+    return num / den if den > 0.0 else (0.0 if num == 0.0 else float("inf"))
+
+
 def lockin_amplitude(t: np.ndarray, y: np.ndarray, omega: float) -> float:
     """Amplitude (units of y) of the component at ω (rad/s), by least squares on sin, cos, 1.
 

@@ -1,10 +1,15 @@
-"""Work-precision benchmark: wall time against laser-signal error, per integrator (issue 7).
+"""Work-precision benchmark: wall time against error, per integrator (issues 7, 16).
 
 Every run starts from the same state, the Simulator advanced to the paper's approach at
 T_APPROACH = 0.0121 s (free flight before it is exact and identical for every method), and only
-the window after it is timed. The error is ``analysis.signals.normalised_rms_error`` of the
-true laser signal y_laser (m) against a tight reference (SciPy Radau, rtol 1e-10, computed once
-per scene and window and cached in the output directory). Methods:
+the window after it is timed. Against a tight reference (SciPy Radau, rtol 1e-10, computed once
+per scene and window and cached in the output directory) each run reports (``accuracy``): the
+errors of the true laser signal y_laser (``error``, the key of issue 7), of the sphere
+trajectory y_o (``error_y_o``) and of the substrate gap g_os (``error_g_os``), and its interface
+transitions matched to the reference's (``events``: largest |Δt|, missed, extra). The speed
+ratio at 1 % uses the worst of the laser and y_o errors (``worst_error``); the default
+integrator's rtol list is extended towards rtol → 1 until its curve crosses 1 %, so that the
+ratio is interpolated between two bracketing runs rather than bounded. Methods:
 
 - ``default``: the default TR-BDF2 integrator (solver.method = "adaptive") over solver.rtol;
 - ``fixed``: the paper's fixed-step method over solver.dt_fixed (s); a SimulationError is
@@ -25,8 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
+from micro_osc_sim.bench import accuracy
 from micro_osc_sim.bench.isolate import OK, RAISED, TIMEOUT, run_isolated
 from micro_osc_sim.bench.machine import machine_info
+from micro_osc_sim.interfaces.states import STATE_NAMES
 
 T_APPROACH = 0.0121          # s, the paper's approach (built-in paper scenes)
 WINDOW = 0.010               # s, timed window after the approach
@@ -36,6 +43,12 @@ REF_RTOL = 1e-10             # rtol of the Radau reference
 TARGET_ERROR = 1e-2          # error level of the speed ratios (1 %)
 SCENES = ("paper_20v", "paper_5v")
 SCIPY_METHODS = ("Radau", "BDF", "LSODA")
+# Looser rtols tried, in this order, while the default's loosest run is still below
+# TARGET_ERROR (the scene's limit is rtol < 1): the curve must cross the target to interpolate.
+LOOSE_RTOLS = (0.5, 0.7, 0.9)
+# Error metrics the speed ratios are given for; "worst" = max(laser, y_o) is the headline.
+METRICS = {"worst": "worst_error", "laser": "error", "y_o": "error_y_o"}
+REF_CACHE_VERSION = 2  # 2: y_o, g_os and the transitions stored beside y_laser
 
 FULL = {"default": [3e-1, 1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7],
         "fixed": [5e-7, 2e-7, 1e-7, 5e-8, 2e-8, 1e-8, 5e-9, 2e-9, 1e-9],
@@ -65,28 +78,40 @@ def _prepared(name: str, overrides=()):
 
 
 def reference(name: str, window: float, cache_dir: Path) -> dict:
-    """Radau (rtol REF_RTOL) y_laser over (T_APPROACH, T_APPROACH + window], cached in cache_dir.
+    """Radau (rtol REF_RTOL) over (T_APPROACH, T_APPROACH + window], cached in cache_dir.
 
-    The cache file name carries a hash of the scene's full data, so a changed scene or default
-    is recomputed. Returns {"t" (s), "y_laser" (m), "meta"}.
+    The cache file name carries a hash of the scene's full data (and REF_CACHE_VERSION), so a
+    changed scene or default is recomputed. Returns {"t" (s), "y_laser", "y_o", "g_os" (m),
+    "transitions" (list of ``accuracy.Transition``), "meta", "path"}.
     """
-
     scene = _scene(name)
-    key = hashlib.sha1(json.dumps([scene.model_dump(mode="json"), window, REF_RTOL],
+    key = hashlib.sha1(json.dumps([scene.model_dump(mode="json"), window, REF_RTOL,
+                                   REF_CACHE_VERSION],
                                   sort_keys=True, default=str).encode()).hexdigest()[:12]
     path = cache_dir / f"reference_{name}_{window * 1e3:g}ms_{key}.npz"
     if path.is_file():
-        d = np.load(path)
-        return {"t": d["t"], "y_laser": d["y_laser"], "meta": json.loads(str(d["meta"])),
-                "path": str(path)}
+        return _load_reference(path)
     sim = _prepared(name)
     w0 = time.perf_counter()
     r = sim.reference(T_APPROACH + window, rtol=REF_RTOL, method="Radau")
     meta = {"method": "Radau", "rtol": REF_RTOL, "wall_s": time.perf_counter() - w0,
             "nfev": r["nfev"], "n_transitions": len(r["events"]), "cached_from": None}
+    tr = accuracy.from_reference(r["events"], STATE_NAMES)
     cache_dir.mkdir(parents=True, exist_ok=True)
-    np.savez(path, t=r["t"], y_laser=r["y_laser"], meta=json.dumps(meta))
-    return {"t": r["t"], "y_laser": r["y_laser"], "meta": meta, "path": str(path)}
+    np.savez(path, t=r["t"], y_laser=r["y_laser"], y_o=r["y_o"], g_os=r["g_os"],
+             ev_t=np.array([x.t for x in tr], dtype=float),
+             ev_kind=np.array([f"{x.interface} {x.old} {x.new}" for x in tr], dtype=str),
+             meta=json.dumps(meta))
+    return _load_reference(path)
+
+
+def _load_reference(path: Path) -> dict:
+    """The reference dict of a cache file written by ``reference``."""
+    d = np.load(path)
+    tr = [accuracy.Transition(float(t), *str(k).split()) for t, k in zip(d["ev_t"], d["ev_kind"],
+                                                                          strict=True)]
+    return {"t": d["t"], "y_laser": d["y_laser"], "y_o": d["y_o"], "g_os": d["g_os"],
+            "transitions": tr, "meta": json.loads(str(d["meta"])), "path": str(path)}
 
 
 def _one_run(name: str, method: str, value: float, window: float, ref: dict) -> dict:
@@ -105,14 +130,12 @@ def _one_run(name: str, method: str, value: float, window: float, ref: dict) -> 
 
 
 def _timed_run(name: str, method: str, value: float, window: float, ref: dict) -> dict:
-    """Run one method/setting over the window; return the wall time (s), error and status."""
-    from micro_osc_sim.analysis.signals import normalised_rms_error
+    """Run one method/setting over the window; return the wall time (s), status, detail and,
+    when the samples are on the reference's grid, its errors (``_accuracy``)."""
     from micro_osc_sim.errors import SimulationError
 
     t_end = T_APPROACH + window
-    out = {"detail": ""}
     if method in SCIPY_METHODS:
-
         sim = _prepared(name)
         w0 = time.perf_counter()
         try:
@@ -121,8 +144,9 @@ def _timed_run(name: str, method: str, value: float, window: float, ref: dict) -
             return {"wall_s": time.perf_counter() - w0, "status": "failed", "error": None,
                     "detail": str(e)}
         wall = time.perf_counter() - w0
-        y, t = r["y_laser"], r["t"]
-        out["detail"] = f"nfev {r['nfev']}, njev {r['njev']}, {len(r['events'])} transitions"
+        cols = {k: r[k] for k in ("t", "y_laser", "y_o", "g_os")}
+        trans = accuracy.from_reference(r["events"], STATE_NAMES)
+        detail = f"nfev {r['nfev']}, njev {r['njev']}, {len(trans)} transitions"
     else:
         ov = (["solver.method='adaptive'", f"solver.rtol={value}"] if method == "default" else
               ["solver.method='fixed'", f"solver.dt_fixed={value}"])
@@ -134,16 +158,25 @@ def _timed_run(name: str, method: str, value: float, window: float, ref: dict) -
             return {"wall_s": time.perf_counter() - w0, "status": "unstable", "error": None,
                     "detail": str(e)}
         wall = time.perf_counter() - w0
-        y, t = s.y_laser, s.t
-        n_tr = sum(1 for e in sim.events if e.kind == "interface")
-        out["detail"] = f"{int(sim.counters.steps)} steps, {n_tr} transitions"
+        cols = {k: getattr(s, k) for k in ("t", "y_laser", "y_o", "g_os")}
+        trans = accuracy.from_simulator(s.events)
+        detail = f"{int(sim.counters.steps)} steps, {len(trans)} transitions"
+    t = cols["t"]
     if len(t) != len(ref["t"]) or not np.allclose(t, ref["t"], rtol=0.0, atol=1e-12):
         return {"wall_s": wall, "status": "failed", "error": None,
                 "detail": f"sample times differ from the reference ({len(t)} vs {len(ref['t'])})"}
-    err = normalised_rms_error(y, ref["y_laser"])
-    status = "ok" if math.isfinite(err) else "non-finite"
-    out.update({"wall_s": wall, "status": status, "error": err if math.isfinite(err) else None})
-    return out
+    return {"wall_s": wall, "detail": detail, **_accuracy(cols, trans, ref)}
+
+
+def _accuracy(cols: dict, trans: list, ref: dict) -> dict:
+    """Row fields of a run's accuracy: status, error (laser), error_y_o, error_g_os,
+    error_g_os_rms_m (m), worst_error (max of laser and y_o) and events (transition match)."""
+    e = accuracy.signal_errors(cols, ref)
+    status = "ok" if e["laser"] is not None else "non-finite"
+    return {"status": status, "error": e["laser"], "error_y_o": e["y_o"],
+            "error_g_os": e["g_os"], "error_g_os_rms_m": e["g_os_rms_m"],
+            "worst_error": accuracy.worst(e),
+            "events": accuracy.match_transitions(trans, ref["transitions"])}
 
 
 def warm_up(name: str) -> float:
@@ -159,101 +192,249 @@ def warm_up(name: str) -> float:
     return time.perf_counter() - w0
 
 
-def wall_at_error(runs: list[dict], target: float = TARGET_ERROR) -> dict:
-    """Wall time (s) a method needs for error = target, from its runs (log-log interpolation).
+def pareto_front(runs: list[dict], key: str = "error") -> list[dict]:
+    """The finite ok runs that are cheaper than every more accurate one, by ascending error.
 
-    Uses the Pareto front of (error, wall) over the finite runs (a run that is both slower and
-    less accurate than another is not what a user would pick). Returns {"wall_s", "kind"}:
-    kind "interpolated"; "upper_bound" when every run is already more accurate than target
-    (the cheapest run's wall bounds it); "not_reached" (wall_s None) when none reaches it.
+    A run that is both slower and less accurate than another is not what a user would pick.
     """
-    pts = sorted((r["error"], r["wall_s"]) for r in runs
-                 if r.get("error") is not None and r["error"] > 0 and r["status"] == "ok")
+    pts = sorted((r for r in runs if r.get(key) is not None and r[key] > 0
+                  and r["status"] == "ok"), key=lambda r: (r[key], r["wall_s"]))
     front = []
-    for e, w in pts:  # ascending error: keep points cheaper than every more accurate one
-        if not front or w < front[-1][1]:
-            front.append((e, w))
-    if not front or front[0][0] > target:
-        return {"wall_s": None, "kind": "not_reached"}
-    if front[-1][0] <= target:
-        return {"wall_s": front[-1][1], "kind": "upper_bound"}
-    for (e0, w0), (e1, w1) in zip(front, front[1:], strict=False):
-        if e0 <= target <= e1:
-            f = (math.log(target) - math.log(e0)) / (math.log(e1) - math.log(e0))
-            return {"wall_s": math.exp(math.log(w0) + f * (math.log(w1) - math.log(w0))),
-                    "kind": "interpolated"}
-    return {"wall_s": None, "kind": "not_reached"}  # unreachable: front spans target
+    for r in pts:
+        if not front or r["wall_s"] < front[-1]["wall_s"]:
+            front.append(r)
+    return front
 
 
-def speed_ratios(runs: list[dict], target: float = TARGET_ERROR) -> dict:
-    """Wall at error ``target`` per method and the ratios wall(other) / wall(default) (–)."""
+def loglog_at(x: float, x0: float, y0: float, x1: float, y1: float) -> float:
+    """y at x on the straight line through (x0, y0), (x1, y1) in log-log axes (all > 0)."""
+    f = (math.log(x) - math.log(x0)) / (math.log(x1) - math.log(x0))
+    return math.exp(math.log(y0) + f * (math.log(y1) - math.log(y0)))
+
+
+def _point(r: dict, key: str) -> dict:
+    return {"setting": r["setting"], "error": r[key], "wall_s": r["wall_s"]}
+
+
+def wall_at_error(runs: list[dict], target: float = TARGET_ERROR, key: str = "error") -> dict:
+    """Wall time (s) a method needs for error ``key`` = target, from its runs.
+
+    Log-log interpolation between the two runs of the Pareto front (``pareto_front``) that
+    bracket the target. Returns {"wall_s", "kind", "bracket"}: kind "interpolated" (bracket:
+    the two runs, more accurate first); "upper_bound" when every run is already more accurate
+    than target (the cheapest run's wall bounds it; bracket: that run); "not_reached" (wall_s
+    None) when no run reaches it.
+    """
+    front = pareto_front(runs, key)
+    if not front or front[0][key] > target:
+        return {"wall_s": None, "kind": "not_reached", "bracket": []}
+    if front[-1][key] <= target:
+        return {"wall_s": front[-1]["wall_s"], "kind": "upper_bound",
+                "bracket": [_point(front[-1], key)]}
+    for a, b in zip(front, front[1:], strict=False):
+        if a[key] <= target <= b[key]:
+            w = loglog_at(target, a[key], a["wall_s"], b[key], b["wall_s"])
+            return {"wall_s": w, "kind": "interpolated",
+                    "bracket": [_point(a, key), _point(b, key)]}
+    return {"wall_s": None, "kind": "not_reached", "bracket": []}  # unreachable: front spans it
+
+
+def _ratio_kind(kind_d: str | None, kind_s: str | None) -> str:
+    """How the ratio wall(SciPy) / wall(default) at the target was obtained."""
+    if kind_d == "interpolated" and kind_s == "interpolated":
+        return "interpolated"
+    if kind_d == "upper_bound" and kind_s == "interpolated":
+        return "lower_bound"  # the default would be at least this much faster
+    if kind_d == "interpolated" and kind_s == "upper_bound":
+        return "upper_bound"
+    return "cheapest_runs"  # both methods beat the target at their loosest setting
+
+
+def speed_ratios(runs: list[dict], target: float = TARGET_ERROR, key: str = "error") -> dict:
+    """Wall at error ``key`` = target per method and the ratios wall(other) / wall(default)."""
     methods = sorted({r["method"] for r in runs})
-    at = {m: wall_at_error([r for r in runs if r["method"] == m], target) for m in methods}
+    at = {m: wall_at_error([r for r in runs if r["method"] == m], target, key)
+          for m in methods}
     d = at.get("default", {}).get("wall_s")
     scipy = {m: at[m]["wall_s"] for m in SCIPY_METHODS if at.get(m, {}).get("wall_s")}
     fastest = min(scipy, key=scipy.get) if scipy else None
     ratios = {m: (at[m]["wall_s"] / d if d and at[m]["wall_s"] else None)
               for m in methods if m != "default"}
-    kind_d = at.get("default", {}).get("kind")
-    kind_s = at[fastest]["kind"] if fastest else None
-    if kind_d == "interpolated" and kind_s == "interpolated":
-        kind = "interpolated"
-    elif kind_d == "upper_bound" and kind_s == "interpolated":
-        kind = "lower_bound"  # the default would be at least this much faster
-    elif kind_d == "interpolated" and kind_s == "upper_bound":
-        kind = "upper_bound"
-    else:
-        kind = "cheapest_runs"  # both methods beat the target at their loosest setting
-    return {"target_error": target, "wall_at_target": at, "fastest_scipy": fastest,
+    kind = _ratio_kind(at.get("default", {}).get("kind"), at[fastest]["kind"] if fastest else None)
+    return {"target_error": target, "error_key": key, "wall_at_target": at,
+            "fastest_scipy": fastest,
             "default_speedup_vs_fastest_scipy": (scipy[fastest] / d if d and fastest else None),
             "speedup_kind": kind, "ratio_wall_other_over_default": ratios,
             "note": "ratio > 1: the default integrator is that many times faster at equal "
-                    "error; kinds: interpolated (both curves cross the target), lower_bound "
-                    "(the default's loosest run is already below the target), cheapest_runs"}
+                    "error; kinds: interpolated (both curves cross the target, log-log between "
+                    "the bracketing runs of each), lower_bound (the default's loosest run is "
+                    "already below the target), upper_bound, cheapest_runs"}
+
+
+def all_speed_ratios(runs: list[dict], target: float = TARGET_ERROR) -> dict:
+    """``speed_ratios`` for every metric of METRICS: {"worst": ..., "laser": ..., "y_o": ...}."""
+    return {name: speed_ratios(runs, target, key) for name, key in METRICS.items()}
+
+
+STYLES = {"default": "o-", "fixed": "s-", "Radau": "^-", "BDF": "v-", "LSODA": "D-"}
+# (row key, axis label) of the four panels: three signal errors, then the event-time error.
+PANELS = (("error", "laser y_laser: normalised RMS error (–)"),
+          ("error_y_o", "sphere y_o: normalised RMS error (–)"),
+          ("error_g_os", "gap g_os: RMS error / RMS g_os (–)"),
+          ("event_dt", "transitions: largest |Δt| of a matched pair (s)"))
+
+
+def _event_dt(r: dict) -> float | None:
+    ev = r.get("events") or {}
+    return ev.get("max_abs_dt_s")
+
+
+def _panel(ax, runs: list[dict], key: str, label: str) -> None:
+    """Wall time against one error measure, one line per method; failed runs at the edge."""
+    def val(r):
+        return _event_dt(r) if key == "event_dt" else r.get(key)
+    finite = [val(r) for r in runs if val(r)]
+    edge = max(finite) * 3 if finite else 1.0
+    for m in ("default", "fixed", *SCIPY_METHODS):
+        rs = [r for r in runs if r["method"] == m]
+        ok = [r for r in rs if val(r)]
+        col = "k"
+        if ok:
+            ln, = ax.plot([val(r) for r in ok], [r["wall_s"] for r in ok], STYLES[m],
+                          label=m if m != "default" else "default (TR-BDF2)", ms=4)
+            col = ln.get_color()
+            for r in ok:
+                ev = r.get("events") or {}
+                miss = ev.get("missed", 0) + ev.get("extra", 0)
+                txt = f"{next(iter(r['setting'].values())):.0e}"
+                if key == "event_dt" and miss:
+                    txt += f" ({ev.get('missed', 0)}m/{ev.get('extra', 0)}e)"
+                ax.annotate(txt, (val(r), r["wall_s"]), fontsize=5, alpha=0.7, xytext=(3, 3),
+                            textcoords="offset points")
+        bad = [r for r in rs if r["status"] in ("unstable", "failed", "non-finite", "crash",
+                                                "timeout")]
+        if bad:
+            ax.plot([edge] * len(bad), [max(r["wall_s"], 1e-4) for r in bad], "x", color=col,
+                    ms=7, label=f"{m}: unstable/failed")
+    if key == "event_dt":
+        ax.axvline(accuracy.MOVED_LIMIT, color="0.6", ls=":", lw=1)
+    elif key != "error_g_os":
+        ax.axvline(TARGET_ERROR, color="0.6", ls=":", lw=1)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(label, fontsize=8)
+    ax.set_ylabel("wall time of the window (s)", fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+
+
+def _marks(ax, sr: dict) -> None:
+    """The interpolated walls at the target of the default and the fastest SciPy method."""
+    at = sr["wall_at_target"]
+    for m, ls in (("default", "--"), (sr.get("fastest_scipy"), "-.")):
+        w = at.get(m, {}).get("wall_s") if m else None
+        if w:
+            ax.axhline(w, color="0.4", ls=ls, lw=0.8)
+            ax.annotate(f"{m} at {sr['target_error']:g}: {w:.3g} s ({at[m]['kind']})",
+                        (1.0, w), xycoords=("axes fraction", "data"), ha="right",
+                        va="bottom", fontsize=6, color="0.3")
 
 
 def plot(result: dict, path: Path) -> None:
-    """Log wall time against log error, one line per method; unstable runs marked at the edge."""
+    """Four log-log panels of wall time against the laser, y_o and g_os errors and the largest
+    transition-time error; the walls at 1 % worst error marked on the laser and y_o panels."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.5, 5.0))
+    fig, axes = plt.subplots(2, 2, figsize=(11.0, 8.5))
     runs = result["runs"]
-    finite = [r["error"] for r in runs if r.get("error")]
-    edge = max(finite) * 3 if finite else 1.0
-    styles = {"default": "o-", "fixed": "s-", "Radau": "^-", "BDF": "v-", "LSODA": "D-"}
-    for m in ("default", "fixed", *SCIPY_METHODS):
-        rs = [r for r in runs if r["method"] == m]
-        ok = [r for r in rs if r.get("error")]
-        if ok:
-            ln, = ax.plot([r["error"] for r in ok], [r["wall_s"] for r in ok], styles[m],
-                          label=m if m != "default" else "default (TR-BDF2)", ms=5)
-            for r in ok:
-                ax.annotate(f"{next(iter(r['setting'].values())):.0e}",
-                            (r["error"], r["wall_s"]), fontsize=6, alpha=0.7,
-                            xytext=(3, 3), textcoords="offset points")
-            col = ln.get_color()
-        else:
-            col = "k"
-        bad = [r for r in rs if r["status"] in ("unstable", "failed", "non-finite")]
-        if bad:
-            ax.plot([edge] * len(bad), [max(r["wall_s"], 1e-4) for r in bad], "x", color=col,
-                    ms=9, label=f"{m}: unstable/failed (error = inf)")
-    ax.axvline(TARGET_ERROR, color="0.6", ls=":", lw=1)
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("normalised RMS error of y_laser vs Radau rtol 1e-10 (–)")
-    ax.set_ylabel("wall time of the window (s)")
+    sr = result["speed_ratios"]
+    for ax, (key, label) in zip(axes.flat, PANELS, strict=True):
+        _panel(ax, runs, key, label)
+        if key in ("error", "error_y_o"):
+            _marks(ax, sr)
+    axes.flat[0].legend(fontsize=6)
     w = result["window"]
-    ax.set_title(f"{result['scene']}: {w['duration'] * 1e3:g} ms after the approach "
-                 f"at {w['t_start']} s", fontsize=10)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
+    sp = sr["default_speedup_vs_fastest_scipy"]
+    fig.suptitle(f"{result['scene']}: {w['duration'] * 1e3:g} ms after the approach at "
+                 f"{w['t_start']} s, against Radau rtol {REF_RTOL:g}; at worst(laser, y_o) = "
+                 f"{sr['target_error']:g}: default "
+                 f"{'n/a' if sp is None else f'{sp:.1f}×'} faster than {sr['fastest_scipy']} "
+                 f"({sr['speedup_kind']})", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def _row(name: str, method: str, key: str, v: float, window: float, ref: dict,
+         cap: float) -> dict:
+    """One method/setting run in a forked child under the wall cap, as a JSON row."""
+    status, res, wall = run_isolated(_one_run, name, method, v, window, ref, timeout=cap)
+    if status == OK:
+        row = res
+    elif status == TIMEOUT:
+        row = {"wall_s": wall, "status": "timeout", "detail": f"wall-time cap {cap} s exceeded"}
+    elif status == RAISED:
+        row = {"wall_s": wall, "status": "failed", "detail": f"{res['type']}: {res['message']}"}
+    else:
+        row = {"wall_s": wall, "status": "crash", "detail": f"child exit code {res}"}
+    return {"method": method, "setting": {key: v}, "wall_s": row["wall_s"], "sim_s": window,
+            "rtf": window / row["wall_s"] if row["wall_s"] > 0 else None,
+            "error": row.get("error"), "error_y_o": row.get("error_y_o"),
+            "error_g_os": row.get("error_g_os"), "error_g_os_rms_m": row.get("error_g_os_rms_m"),
+            "worst_error": row.get("worst_error"), "events": row.get("events"),
+            "status": row["status"], "detail": row["detail"],
+            "wall_all": row.get("wall_all", [row["wall_s"]])}
+
+
+def _log_row(log, row: dict) -> None:
+    def g(x):
+        return "inf" if x is None else f"{x:.3e}"
+    (key, v), = row["setting"].items()
+    ev = row["events"] or {}
+    dt = ev.get("max_abs_dt_s")
+    log(f"  {row['method']:8s} {key}={v:<8.0e} wall {row['wall_s']:8.3f} s  laser "
+        f"{g(row['error'])}  y_o {g(row['error_y_o'])}  g_os {g(row['error_g_os'])}  "
+        f"events max|dt| {g(dt)} s missed {ev.get('missed', '-')} extra "
+        f"{ev.get('extra', '-')}  {row['status']}")
+
+
+def _default_values(values: list[float], rows: dict[float, dict],
+                    target: float = TARGET_ERROR) -> float | None:
+    """The next looser rtol to try (from LOOSE_RTOLS), or None when the default's curve
+    already crosses ``target`` (or fails) at its loosest run so far, or nothing looser is left.
+    rows: setting -> row of the runs done."""
+    loosest = max(rows)
+    w = rows[loosest]["worst_error"]
+    if rows[loosest]["status"] != "ok" or w is None or w > target:
+        return None
+    looser = [v for v in LOOSE_RTOLS if v > loosest and v not in values]
+    return looser[0] if looser else None
+
+
+def _sweep(name: str, method: str, key: str, values: list[float], window: float, ref: dict,
+           cap: float, log) -> list[dict]:
+    """The runs of one method; the default's list grows looser until it crosses the target.
+    Stops refining once a run hits the cap after a run that worked (finer settings only cost
+    more); a loose setting that times out first (SciPy's Radau/BDF at rtol 0.1 can chatter
+    through thousands of transitions) does not end the sweep."""
+    rows: dict[float, dict] = {}
+    todo = list(values)
+    while todo:
+        v = todo.pop(0)
+        rows[v] = _row(name, method, key, v, window, ref, cap)
+        _log_row(log, rows[v])
+        if rows[v]["status"] == "timeout" and any(r["status"] == "ok" for r in rows.values()):
+            break  # refining past a working run: finer settings only cost more
+
+        if method == "default" and v == max(values):
+            nxt = _default_values(values, rows)
+            while nxt is not None:  # loosen first: it only costs as much as the loosest run
+                rows[nxt] = _row(name, method, key, nxt, window, ref, cap)
+                _log_row(log, rows[nxt])
+                nxt = _default_values(values, rows)
+    return [rows[v] for v in sorted(rows, reverse=True)]  # loosest first, as the lists are
 
 
 def run_scene(name: str, out: Path, quick: bool = False, cap: float | None = None,
@@ -267,44 +448,36 @@ def run_scene(name: str, out: Path, quick: bool = False, cap: float | None = Non
     w0 = time.perf_counter()
     warm = warm_up(name)
     ref = reference(name, window, out)
-    log(f"{name}: reference ready ({ref['meta']['wall_s']:.1f} s when computed; {ref['path']})")
+    log(f"{name}: reference ready ({ref['meta']['wall_s']:.1f} s when computed; {ref['path']}; "
+        f"{len(ref['transitions'])} transitions)")
     runs = []
     sweeps = [("default", "rtol", grid["default"]), ("fixed", "dt_fixed", grid["fixed"])]
     sweeps += [(m, "rtol", grid["scipy"]) for m in SCIPY_METHODS]
     for method, key, values in sweeps:
-        for v in values:
-            status, res, wall = run_isolated(_one_run, name, method, v, window, ref, timeout=cap)
-            if status == OK:
-                row = res
-            elif status == TIMEOUT:
-                row = {"wall_s": wall, "status": "timeout", "error": None,
-                       "detail": f"wall-time cap {cap} s exceeded"}
-            elif status == RAISED:
-                row = {"wall_s": wall, "status": "failed", "error": None,
-                       "detail": f"{res['type']}: {res['message']}"}
-            else:
-                row = {"wall_s": wall, "status": "crash", "error": None,
-                       "detail": f"child exit code {res}"}
-            row = {"method": method, "setting": {key: v}, "wall_s": row["wall_s"],
-                   "sim_s": window, "rtf": window / row["wall_s"] if row["wall_s"] > 0 else None,
-                   "error": row["error"], "status": row["status"], "detail": row["detail"],
-                   "wall_all": row.get("wall_all", [row["wall_s"]])}
-            runs.append(row)
-            e = row["error"]
-            log(f"  {method:8s} {key}={v:<8.0e} wall {row['wall_s']:8.3f} s  error "
-                f"{'inf' if e is None else f'{e:.3e}'}  {row['status']}")
-            if row["status"] == "timeout":
-                break  # finer settings only cost more
+        runs += _sweep(name, method, key, values, window, ref, cap, log)
     machine["loadavg_end"] = machine_info()["loadavg"]
+    by_metric = all_speed_ratios(runs)
     result = {"scene": name,
               "window": {"t_start": T_APPROACH, "duration": window, "sample_rate": SAMPLE_RATE},
               "machine": machine,
               "reference": {"method": "Radau", "rtol": REF_RTOL, **ref["meta"],
-                            "cache": Path(ref["path"]).name},
-              "error_definition": "normalised_rms_error(y_laser, y_laser_ref) = RMS(d − d_ref) "
-                                  "/ RMS(d_ref − mean d_ref)",
+                            "cache": Path(ref["path"]).name,
+                            "transitions": [list(t) for t in ref["transitions"]]},
+              "error_definition": {
+                  "error": "laser: normalised_rms_error(y_laser, y_laser_ref) = RMS(d − d_ref) "
+                           "/ RMS(d_ref − mean d_ref)",
+                  "error_y_o": "normalised_rms_error(y_o, y_o_ref)",
+                  "error_g_os": "relative_rms_error(g_os, g_os_ref) = RMS(g − g_ref) / "
+                                "RMS(g_ref) (the gap's zero is physical; AC-normalised it would "
+                                "equal error_y_o, as g_os = y_s − r0 − y_o)",
+                  "error_g_os_rms_m": "RMS(g − g_ref), m",
+                  "worst_error": "max(error, error_y_o): the speed ratios' metric",
+                  "events": "transitions matched per (interface, from, to) within "
+                            f"{accuracy.MATCH_WINDOW:g} s, order kept (accuracy."
+                            "match_transitions); max_abs_dt_s over the pairs; missed = "
+                            "reference only, extra = run only"},
               "cap_s": cap, "quick": quick, "warmup_s": warm, "runs": runs,
-              "speed_ratios": speed_ratios(runs),
+              "speed_ratios": by_metric["worst"], "speed_ratios_by_metric": by_metric,
               "bench_wall_s": time.perf_counter() - w0}
     (out / "work_precision.json").write_text(json.dumps(result, indent=1, allow_nan=False))
     plot(result, out / "work_precision.png")
@@ -315,9 +488,10 @@ def main(scenes, out: Path, quick: bool = False, cap: float | None = None) -> in
     """CLI entry: each scene into out/<scene>/; prints the speed ratios."""
     for name in scenes or SCENES:
         res = run_scene(name, Path(out) / name, quick=quick, cap=cap)
-        sr = res["speed_ratios"]
-        sp = sr["default_speedup_vs_fastest_scipy"]
-        print(f"{name}: at error {sr['target_error']:g}, fastest SciPy = {sr['fastest_scipy']}; "
-              f"default is {'n/a' if sp is None else f'{sp:.1f}x'} faster "
-              f"(wrote {Path(out) / name}/work_precision.json, .png)")
+        for metric, sr in res["speed_ratios_by_metric"].items():
+            sp = sr["default_speedup_vs_fastest_scipy"]
+            print(f"{name}: {metric} error {sr['target_error']:g}: fastest SciPy = "
+                  f"{sr['fastest_scipy']}; default is {'n/a' if sp is None else f'{sp:.1f}x'} "
+                  f"faster ({sr['speedup_kind']})")
+        print(f"wrote {Path(out) / name}/work_precision.json, .png")
     return 0

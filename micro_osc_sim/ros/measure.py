@@ -12,6 +12,10 @@
 - lag: a Python subscriber to every default topic at real_time_factor 1: keeps up? lag?
 - latency: wall time from publishing a StageApproach (a relative ±1 µm jump, drive off) in
   this process to receiving the first laser sample that shows it, node in a subprocess.
+- contact_rtf: achieved real-time factor of the node (in-process, default rates, no
+  subscriber) over the contact window after the paper scenes' approach at 0.0121 s, at
+  real_time_factor 0 (as fast as possible) and 1 (does it keep up? its diagnostics), beside the
+  bare Simulator over the same window (issue 16 goal 5; ``bench/node_rtf.py`` writes the JSON).
 
 DDS stays on localhost, on the domain in ROS_DOMAIN_ID if set, else a random one
 (micro_osc_sim.ros.testing).
@@ -97,6 +101,136 @@ def overhead(scene: str = "paper_5v", duration: float = 0.03, repeats: int = 3) 
             "node_rtf": duration / wall, "ratio": min(bare) / wall,
             "samples_received": [r[1] for r in runs], "samples_published": [r[2] for r in runs],
             "gaps": [r[3] for r in runs]}
+
+
+T_APPROACH = 0.0121   # s: the approach of the built-in paper scenes; contact starts there
+HEALTH_POLL = 0.1     # s of wall time between samples of the node's real-time diagnostics
+
+
+def _health_sample(node, w0: float) -> dict:
+    """The pacing part of the node's /diagnostics now (what its heartbeat would publish)."""
+    h = node._realtime_health()
+    return {"wall_s": time.perf_counter() - w0, "sim_t": node.bridge.t,
+            "achieved_rtf": None if math.isnan(h["achieved_rtf"]) else h["achieved_rtf"],
+            "level": int(h["realtime_level"]), "message": h["realtime_message"]}
+
+
+def _run_window(ex, node, t_end: float, timeout: float) -> tuple[float, list[dict]]:
+    """Resume a paused node and spin until it pauses at ``t_end`` (s of simulation time).
+
+    Returns the wall time (s) from the resume to the pause and the diagnostics sampled every
+    HEALTH_POLL s of wall time on the way (the node's own stepping is not disturbed: sampling
+    reads the pacer between executor callbacks).
+    """
+    from rclpy.parameter import Parameter
+
+    node.set_parameters([Parameter("pause_at_time", value=t_end)])
+    health: list[dict] = []
+    w0 = time.perf_counter()
+    next_poll = [w0 + HEALTH_POLL]
+
+    def paused() -> bool:
+        now = time.perf_counter()
+        if node.running and now >= next_poll[0]:
+            health.append(_health_sample(node, w0))
+            next_poll[0] = now + HEALTH_POLL
+        return not node.running
+
+    node.set_paused(False)
+    spin_until(ex, paused, timeout, step=0.0)
+    return time.perf_counter() - w0, health
+
+
+def _node_contact(ex, tester, scene: str, rtf: float, span: float, ns: str) -> dict:
+    """One node run of ``scene`` at real_time_factor ``rtf``: to the approach, then the
+    contact window of ``span`` s of simulation time, timed. Default rates, no subscriber."""
+    from rclpy.parameter import Parameter
+
+    from micro_osc_sim.ros.node import SimNode
+
+    node = SimNode(scene, context=tester.context, namespace=ns, parameter_overrides=[
+        Parameter("real_time_factor", value=float(rtf)), Parameter("start_paused", value=True)])
+    ex.add_node(node)
+    try:
+        t_end = T_APPROACH + span
+        _run_window(ex, node, T_APPROACH, 120.0)
+        t0, n0 = node.bridge.t, node.bridge.sim.events.counts.get("interface", 0)
+        wall, health = _run_window(ex, node, t_end, 120.0 + 20.0 * span / max(rtf, 0.05))
+        sim_span = node.bridge.t - t0
+        achieved = sim_span / wall if wall > 0 else None
+        out = {"scene": scene, "requested_rtf": rtf, "t_start": t0, "t_end": node.bridge.t,
+               "sim_s": sim_span, "wall_s": wall, "achieved_rtf": achieved,
+               "transitions": node.bridge.sim.events.counts.get("interface", 0) - n0,
+               "samples_out": int(node.bridge.samples_out), "health": health,
+               "error": node.bridge.stopped}
+        if rtf > 0:
+            # The pacer's criterion (pacing.Pacer.keeping_up: within 5 %) over the whole window,
+            # and what the node's diagnostics said while it ran.
+            out["keeps_up"] = bool(achieved is not None and achieved >= 0.95 * rtf)
+            out["diagnostics_warn"] = sum(1 for h in health if h["level"] != 0)
+            out["diagnostics_polls"] = len(health)
+            out["diagnostics_last"] = health[-1]["message"] if health else None
+        return out
+    finally:
+        ex.remove_node(node)
+        node.destroy_node()
+
+
+def _bare_contact(scene: str, span: float) -> dict:
+    """The bare Simulator over the same window: advance to the approach, then one advance."""
+    from micro_osc_sim.scene.load import load_scene
+    from micro_osc_sim.simulator import Simulator
+
+    sim = Simulator(load_scene(scene))
+    sim.advance(T_APPROACH)
+    w0 = time.perf_counter()
+    sim.advance(T_APPROACH + span)
+    wall = time.perf_counter() - w0
+    return {"sim_s": span, "wall_s": wall, "rtf": span / wall if wall > 0 else None}
+
+
+def contact_rtf(scenes=("paper_20v", "paper_5v"), spans=(0.0179, 1.0),
+                rt_span: float = 2.0, repeats: int = 3) -> dict:
+    """Node real-time factor in contact (issue 16 goal 5), per scene.
+
+    For each contact span (s of simulation time after T_APPROACH): the node at
+    real_time_factor 0 and the bare Simulator, alternating, best of ``repeats`` (the least
+    disturbed run on a shared machine; every run is reported). Then one run at
+    real_time_factor 1 over ``rt_span`` s (a few of the node's 1 s diagnostics windows):
+    achieved factor, keeps_up, the diagnostics sampled while it ran.
+    """
+    from micro_osc_sim.warmup import compile_all
+
+    compile_all(verbose=False)
+    ctx, ex, tester = _context()
+    res = {"t_approach_s": T_APPROACH, "repeats": repeats, "scenes": {}}
+    try:
+        for scene in scenes:
+            # Untimed: a scene's first run in a process is several times slower than later ones
+            # (issue 16 goal 2, measured apart); this harness measures the steady state.
+            _bare_contact(scene, 2e-3)
+            _node_contact(ex, tester, scene, 0.0, 2e-3, f"/{scene}_warm")
+            rows = {"rtf0": [], "rtf1": None}
+            for span in spans:
+                node_runs, bare_runs = [], []
+                for i in range(repeats):
+                    bare_runs.append(_bare_contact(scene, span))
+                    node_runs.append(_node_contact(ex, tester, scene, 0.0, span,
+                                                   f"/{scene}_r0_{len(rows['rtf0'])}_{i}"))
+                best = max(node_runs, key=lambda r: r["achieved_rtf"] or 0.0)
+                rows["rtf0"].append({
+                    "span_s": span, "achieved_rtf": best["achieved_rtf"],
+                    "achieved_rtf_all": [r["achieved_rtf"] for r in node_runs],
+                    "bare_rtf": max(r["rtf"] or 0.0 for r in bare_runs),
+                    "bare_rtf_all": [r["rtf"] for r in bare_runs],
+                    "node_over_bare": (best["achieved_rtf"] or 0.0)
+                    / max(max(r["rtf"] or 0.0 for r in bare_runs), 1e-300),
+                    "transitions": best["transitions"], "best_run": best})
+            rows["rtf1"] = _node_contact(ex, tester, scene, 1.0, rt_span, f"/{scene}_r1")
+            res["scenes"][scene] = rows
+    finally:
+        ctx.try_shutdown()
+    return res
 
 
 def _start_node(*ros_params: str, scene: str = "free_beam", sets=()) -> subprocess.Popen:
@@ -339,7 +473,7 @@ def subscriber_lag(seconds: float = 10.0) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m micro_osc_sim.ros.measure")
     ap.add_argument("what", choices=["overhead", "throughput", "latency", "feedback",
-                                     "clock_contact", "lag", "all"])
+                                     "clock_contact", "lag", "contact_rtf", "all"])
     ap.add_argument("--json", type=Path, default=None, help="also write the results here")
     args = ap.parse_args(argv)
     # The user's ROS_DOMAIN_ID if set (a private domain chosen to avoid others' traffic),
@@ -359,6 +493,8 @@ def main(argv=None) -> int:
         res["clock_contact"] = clock_in_contact()
     if args.what in ("lag", "all"):
         res["lag"] = subscriber_lag()
+    if args.what in ("contact_rtf", "all"):
+        res["contact_rtf"] = contact_rtf()
     print(json.dumps(res, indent=2))
     if args.json:
         args.json.write_text(json.dumps(res, indent=2))

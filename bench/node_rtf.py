@@ -1,0 +1,115 @@
+"""The ROS node's real-time factor in contact (issue 16 goal 5): JSON and PNG.
+
+    .venv/bin/python bench/node_rtf.py [--out out/bench] [--repeats 3] [--long 1.0] [--rt 2.0]
+
+Runs ``micro_osc_sim.ros.measure.contact_rtf`` on paper_20v and paper_5v: the node in-process
+at its default rates (laser at the scene's 1e5 Hz, 100 samples per message, object/state
+1 kHz), no subscriber, DDS on localhost on a random domain (or ROS_DOMAIN_ID). Contact window =
+from the approach at 0.0121 s on, in simulation time: the scene's own 17.9 ms (as
+``bench rtf``'s contact column) and --long s; at real_time_factor 0 (as fast as possible,
+achieved RTF, best of --repeats after an untimed warm-up run of the scene, beside the bare
+Simulator over the same window) and at
+real_time_factor 1 over --rt s (keeps up? what its diagnostics said). Target: achieved
+RTF ≥ 2 in contact at real_time_factor 0 (``TARGET_RTF``). Writes DIR/node_rtf.json and
+DIR/node_rtf.png. Prints a summary; never asserts on time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+from micro_osc_sim.bench.machine import machine_info
+from micro_osc_sim.ros.measure import contact_rtf
+from micro_osc_sim.ros.testing import apply_env, isolated_env
+
+TARGET_RTF = 2.0  # issue 16 goal 5: the node keeps real time in contact with 2× headroom
+SCENES = ("paper_20v", "paper_5v")
+SCENE_WINDOW = 0.0179  # s: the paper scenes' contact window, 0.0121 s → 0.03 s
+
+
+def summary(res: dict) -> dict:
+    """Per scene: achieved RTF at real_time_factor 0 per span, target met, RTF 1 verdict."""
+    out = {}
+    for scene, rows in res["scenes"].items():
+        r1 = rows["rtf1"]
+        out[scene] = {
+            "rtf0": {f"{r['span_s']:g}s": {"node": r["achieved_rtf"], "bare": r["bare_rtf"],
+                                          "node_over_bare": r["node_over_bare"],
+                                          "target_met": (r["achieved_rtf"] or 0.0) >= TARGET_RTF}
+                     for r in rows["rtf0"]},
+            "rtf1": {"span_s": r1["sim_s"], "achieved_rtf": r1["achieved_rtf"],
+                     "keeps_up": r1["keeps_up"], "diagnostics_warn": r1["diagnostics_warn"],
+                     "diagnostics_polls": r1["diagnostics_polls"],
+                     "diagnostics_last": r1["diagnostics_last"]}}
+    return out
+
+
+def plot(res: dict, path: Path) -> None:
+    """Bars per scene: bare Simulator and node at real_time_factor 0 per span, node at 1."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels, node, bare = [], [], []
+    for scene, rows in res["scenes"].items():
+        for r in rows["rtf0"]:
+            labels.append(f"{scene}\nrtf 0, {r['span_s'] * 1e3:g} ms")
+            node.append(r["achieved_rtf"] or 0.0)
+            bare.append(r["bare_rtf"] or 0.0)
+        r1 = rows["rtf1"]
+        labels.append(f"{scene}\nrtf 1, {r1['sim_s'] * 1e3:g} ms"
+                      f"\n{'keeps up' if r1['keeps_up'] else 'falls behind'}")
+        node.append(r1["achieved_rtf"] or 0.0)
+        bare.append(float("nan"))
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.3 * len(labels)), 4.5))
+    x = range(len(labels))
+    ax.bar([i - 0.2 for i in x], node, width=0.4, label="node (achieved)")
+    ax.bar([i + 0.2 for i in x], bare, width=0.4, label="bare Simulator, same window")
+    ax.axhline(TARGET_RTF, color="C3", ls="--", lw=1, label=f"target {TARGET_RTF:g}")
+    ax.axhline(1.0, color="k", ls=":", lw=1)
+    ax.set_xticks(list(x))
+    ax.set_xticklabels(labels, fontsize=7)
+    ax.set_ylabel("real-time factor in contact = simulated / wall time (–)")
+    ax.set_title(f"node at default rates, contact after {res['t_approach_s']} s "
+                 f"(best of {res['repeats']} at rtf 0)", fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(True, axis="y", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=Path("out/bench"))
+    ap.add_argument("--repeats", type=int, default=3, help="runs per span at rtf 0 (best kept)")
+    ap.add_argument("--long", type=float, default=1.0, help="longer contact span, s (sim)")
+    ap.add_argument("--rt", type=float, default=2.0, help="contact span at rtf 1, s (sim)")
+    a = ap.parse_args()
+    dom = os.environ.get("ROS_DOMAIN_ID", "").strip()
+    apply_env(isolated_env(int(dom) if dom.isdigit() else None))
+    machine = machine_info()
+    w0 = time.perf_counter()
+    res = contact_rtf(SCENES, (SCENE_WINDOW, a.long), rt_span=a.rt, repeats=a.repeats)
+    machine["loadavg_end"] = machine_info()["loadavg"]
+    res.update({"machine": machine, "target_rtf": TARGET_RTF, "summary": summary(res),
+                "bench_wall_s": time.perf_counter() - w0,
+                "definition": "achieved RTF = simulated contact span / wall time from resuming "
+                              "the paused node at the approach to its pause at the span's end "
+                              "(pause_at_time); keeps_up: achieved ≥ 0.95 × requested (the "
+                              "pacer's criterion) over the whole window"})
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "node_rtf.json").write_text(json.dumps(res, indent=1, allow_nan=False))
+    plot(res, a.out / "node_rtf.png")
+    print(json.dumps(res["summary"], indent=1))
+    print(f"wrote {a.out / 'node_rtf.json'}, {a.out / 'node_rtf.png'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
