@@ -11,7 +11,8 @@ achieved RTF, best of --repeats after an untimed warm-up run of the scene, besid
 Simulator over the same window) and at
 real_time_factor 1 over --rt s (keeps up? what its diagnostics said). Target: achieved
 RTF ≥ 2 in contact at real_time_factor 0 (``TARGET_RTF``). Writes DIR/node_rtf.json and
-DIR/node_rtf.png. Prints a summary; never asserts on time.
+DIR/node_rtf.png. Also per run: simulated s per CPU s of the process (``cpu_rtf``), the figure
+that a shared machine disturbs least. Prints a summary; never asserts on time.
 """
 
 from __future__ import annotations
@@ -39,9 +40,12 @@ def summary(res: dict) -> dict:
         out[scene] = {
             "rtf0": {f"{r['span_s']:g}s": {"node": r["achieved_rtf"], "bare": r["bare_rtf"],
                                           "node_over_bare": r["node_over_bare"],
+                                          "node_cpu_rtf": r["cpu_rtf"],
+                                          "bare_cpu_rtf": r["bare_cpu_rtf"],
                                           "target_met": (r["achieved_rtf"] or 0.0) >= TARGET_RTF}
                      for r in rows["rtf0"]},
             "rtf1": {"span_s": r1["sim_s"], "achieved_rtf": r1["achieved_rtf"],
+                     "cpu_rtf": r1["cpu_rtf"],
                      "keeps_up": r1["keeps_up"], "diagnostics_warn": r1["diagnostics_warn"],
                      "diagnostics_polls": r1["diagnostics_polls"],
                      "diagnostics_last": r1["diagnostics_last"]}}
@@ -101,8 +105,11 @@ def main() -> int:
                 "bench_wall_s": time.perf_counter() - w0,
                 "definition": "achieved RTF = simulated contact span / wall time from resuming "
                               "the paused node at the approach to its pause at the span's end "
-                              "(pause_at_time); keeps_up: achieved ≥ 0.95 × requested (the "
-                              "pacer's criterion) over the whole window"})
+                              "(pause_at_time); cpu_rtf = the same span / this process's CPU "
+                              "time (all threads), the figure with a core to itself (at rtf 1 "
+                              "a lower bound: it counts the busy-spinning wait); keeps_up: "
+                              "achieved ≥ 0.95 × requested (the pacer's criterion) over the "
+                              "whole window"})
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "node_rtf.json").write_text(json.dumps(res, indent=1, allow_nan=False))
     plot(res, a.out / "node_rtf.png")

@@ -106,18 +106,21 @@ def rtf_table(d: dict) -> str:
 
 def node_rtf_table(d: dict) -> str:
     """The node's achieved RTF in contact (node_rtf.json) per scene and window."""
-    lines = ["| scene | real_time_factor | contact window (s) | node achieved RTF | bare Simulator "
-             "RTF | node / bare | verdict |", "|---|---|---|---|---|---|---|"]
+    lines = ["| scene | real_time_factor | contact window (s) | node achieved RTF | node per CPU s "
+             "| bare Simulator RTF | bare per CPU s | node / bare | verdict |",
+             "|---|---|---|---|---|---|---|---|---|"]
     target = d.get("target_rtf", 2.0)
     for scene, rows in d["scenes"].items():
         for r in rows["rtf0"]:
             met = "met" if (r["achieved_rtf"] or 0.0) >= target else "not met"
             lines.append(f"| {scene} | 0 | {r['span_s']:g} | {_g(r['achieved_rtf'])} | "
-                         f"{_g(r['bare_rtf'])} | {_g(r['node_over_bare'])} | ≥ {target:g}: "
-                         f"{met} |")
+                         f"{_g(r.get('cpu_rtf'))} | {_g(r['bare_rtf'])} | "
+                         f"{_g(r.get('bare_cpu_rtf'))} | {_g(r['node_over_bare'])} | "
+                         f"≥ {target:g}: {met} |")
         r1 = rows["rtf1"]
         verdict = "keeps up" if r1["keeps_up"] else f"falls behind ({r1['diagnostics_last']})"
-        lines.append(f"| {scene} | 1 | {r1['sim_s']:.3g} | {_g(r1['achieved_rtf'])} | – | – | "
+        lines.append(f"| {scene} | 1 | {r1['sim_s']:.3g} | {_g(r1['achieved_rtf'])} | "
+                     f"{_g(r1.get('cpu_rtf'))} | – | – | – | "
                      f"{verdict}; {r1['diagnostics_warn']} of {r1['diagnostics_polls']} "
                      f"diagnostics polls warn |")
     return "\n".join(lines)

@@ -115,12 +115,13 @@ def _health_sample(node, w0: float) -> dict:
             "level": int(h["realtime_level"]), "message": h["realtime_message"]}
 
 
-def _run_window(ex, node, t_end: float, timeout: float) -> tuple[float, list[dict]]:
+def _run_window(ex, node, t_end: float, timeout: float) -> tuple[float, float, list[dict]]:
     """Resume a paused node and spin until it pauses at ``t_end`` (s of simulation time).
 
-    Returns the wall time (s) from the resume to the pause and the diagnostics sampled every
-    HEALTH_POLL s of wall time on the way (the node's own stepping is not disturbed: sampling
-    reads the pacer between executor callbacks).
+    Returns the wall time and this process's CPU time (s, all threads: the executor's and
+    DDS's) from the resume to the pause, and the diagnostics sampled every HEALTH_POLL s of
+    wall time on the way (the node's own stepping is not disturbed: sampling reads the pacer
+    between executor callbacks).
     """
     from rclpy.parameter import Parameter
 
@@ -136,9 +137,10 @@ def _run_window(ex, node, t_end: float, timeout: float) -> tuple[float, list[dic
             next_poll[0] = now + HEALTH_POLL
         return not node.running
 
+    c0 = time.process_time()
     node.set_paused(False)
     spin_until(ex, paused, timeout, step=0.0)
-    return time.perf_counter() - w0, health
+    return time.perf_counter() - w0, time.process_time() - c0, health
 
 
 def _node_contact(ex, tester, scene: str, rtf: float, span: float, ns: str) -> dict:
@@ -155,11 +157,15 @@ def _node_contact(ex, tester, scene: str, rtf: float, span: float, ns: str) -> d
         t_end = T_APPROACH + span
         _run_window(ex, node, T_APPROACH, 120.0)
         t0, n0 = node.bridge.t, node.bridge.sim.events.counts.get("interface", 0)
-        wall, health = _run_window(ex, node, t_end, 120.0 + 20.0 * span / max(rtf, 0.05))
+        wall, cpu, health = _run_window(ex, node, t_end, 120.0 + 20.0 * span / max(rtf, 0.05))
         sim_span = node.bridge.t - t0
         achieved = sim_span / wall if wall > 0 else None
+        # Simulated s per CPU s: what the node would achieve with a core to itself (on a
+        # shared machine the wall-clock figure mostly measures the other jobs).
+        cpu_rtf = sim_span / cpu if cpu > 0 else None
         out = {"scene": scene, "requested_rtf": rtf, "t_start": t0, "t_end": node.bridge.t,
-               "sim_s": sim_span, "wall_s": wall, "achieved_rtf": achieved,
+               "sim_s": sim_span, "wall_s": wall, "achieved_rtf": achieved, "cpu_s": cpu,
+               "cpu_rtf": cpu_rtf,
                "transitions": node.bridge.sim.events.counts.get("interface", 0) - n0,
                "samples_out": int(node.bridge.samples_out), "health": health,
                "error": node.bridge.stopped}
@@ -183,10 +189,24 @@ def _bare_contact(scene: str, span: float) -> dict:
 
     sim = Simulator(load_scene(scene))
     sim.advance(T_APPROACH)
-    w0 = time.perf_counter()
+    w0, c0 = time.perf_counter(), time.process_time()
     sim.advance(T_APPROACH + span)
-    wall = time.perf_counter() - w0
-    return {"sim_s": span, "wall_s": wall, "rtf": span / wall if wall > 0 else None}
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    return {"sim_s": span, "wall_s": wall, "rtf": span / wall if wall > 0 else None,
+            "cpu_s": cpu, "cpu_rtf": span / cpu if cpu > 0 else None}
+
+
+def _best_of(span: float, node_runs: list[dict], bare_runs: list[dict]) -> dict:
+    """The best (least disturbed) node and bare runs of one span, wall and CPU figures."""
+    best = max(node_runs, key=lambda r: r["achieved_rtf"] or 0.0)
+    bare = max(r["rtf"] or 0.0 for r in bare_runs)
+    return {"span_s": span, "achieved_rtf": best["achieved_rtf"],
+            "achieved_rtf_all": [r["achieved_rtf"] for r in node_runs],
+            "cpu_rtf": max(r["cpu_rtf"] or 0.0 for r in node_runs),
+            "bare_rtf": bare, "bare_rtf_all": [r["rtf"] for r in bare_runs],
+            "bare_cpu_rtf": max(r["cpu_rtf"] or 0.0 for r in bare_runs),
+            "node_over_bare": (best["achieved_rtf"] or 0.0) / max(bare, 1e-300),
+            "transitions": best["transitions"], "best_run": best}
 
 
 def contact_rtf(scenes=("paper_20v", "paper_5v"), spans=(0.0179, 1.0),
@@ -217,15 +237,7 @@ def contact_rtf(scenes=("paper_20v", "paper_5v"), spans=(0.0179, 1.0),
                     bare_runs.append(_bare_contact(scene, span))
                     node_runs.append(_node_contact(ex, tester, scene, 0.0, span,
                                                    f"/{scene}_r0_{len(rows['rtf0'])}_{i}"))
-                best = max(node_runs, key=lambda r: r["achieved_rtf"] or 0.0)
-                rows["rtf0"].append({
-                    "span_s": span, "achieved_rtf": best["achieved_rtf"],
-                    "achieved_rtf_all": [r["achieved_rtf"] for r in node_runs],
-                    "bare_rtf": max(r["rtf"] or 0.0 for r in bare_runs),
-                    "bare_rtf_all": [r["rtf"] for r in bare_runs],
-                    "node_over_bare": (best["achieved_rtf"] or 0.0)
-                    / max(max(r["rtf"] or 0.0 for r in bare_runs), 1e-300),
-                    "transitions": best["transitions"], "best_run": best})
+                rows["rtf0"].append(_best_of(span, node_runs, bare_runs))
             rows["rtf1"] = _node_contact(ex, tester, scene, 1.0, rt_span, f"/{scene}_r1")
             res["scenes"][scene] = rows
     finally:
