@@ -46,6 +46,7 @@ SCIPY_METHODS = ("Radau", "BDF", "LSODA")
 # Looser rtols tried, in this order, while the default's loosest run is still below
 # TARGET_ERROR (the scene's limit is rtol < 1): the curve must cross the target to interpolate.
 LOOSE_RTOLS = (0.5, 0.7, 0.9)
+BRIDGE_POINTS = 2  # SciPy settings tried between a working and a failed rtol (_bridge_values)
 # Error metrics the speed ratios are given for; "worst" = max(laser, y_o) is the headline.
 METRICS = {"worst": "worst_error", "laser": "error", "y_o": "error_y_o"}
 REF_CACHE_VERSION = 2  # 2: y_o, g_os and the transitions stored beside y_laser
@@ -413,9 +414,42 @@ def _default_values(values: list[float], rows: dict[float, dict],
     return looser[0] if looser else None
 
 
+def _bridge_values(rows: dict[float, dict], target: float = TARGET_ERROR) -> list[float]:
+    """SciPy rtols to try between the loosest working run and the looser one that did not work.
+
+    When a SciPy method's loosest ok run is already below ``target`` because the next looser
+    setting timed out or failed (Radau at rtol 0.1 chatters through thousands of transitions),
+    its wall at the target is only bounded; BRIDGE_POINTS settings spaced geometrically in
+    between (loosest first) may cross it. rows: setting -> row of the runs done.
+    """
+    ok = [v for v, r in rows.items() if r["status"] == "ok" and r["worst_error"] is not None]
+    if not ok:
+        return []
+    lo = max(ok)
+    if rows[lo]["worst_error"] > target:
+        return []  # already crosses
+    up = [v for v in rows if v > lo]
+    if not up:
+        return []
+    hi = min(up)
+    return [float(f"{lo * (hi / lo) ** (k / (BRIDGE_POINTS + 1)):.2g}")
+            for k in range(BRIDGE_POINTS, 0, -1)]
+
+
+def _bridge(name, method, key, rows, window, ref, cap, log) -> None:
+    """Run ``_bridge_values`` (loosest first) until one crosses the target; rows updated."""
+    for v in _bridge_values(rows):
+        rows[v] = _row(name, method, key, v, window, ref, cap)
+        _log_row(log, rows[v])
+        w = rows[v]["worst_error"]
+        if rows[v]["status"] == "ok" and w is not None and w > TARGET_ERROR:
+            break
+
+
 def _sweep(name: str, method: str, key: str, values: list[float], window: float, ref: dict,
            cap: float, log) -> list[dict]:
-    """The runs of one method; the default's list grows looser until it crosses the target.
+    """The runs of one method; the default's list grows looser until it crosses the target,
+    a SciPy method's is bridged where its loosest setting did not work (``_bridge_values``).
     Stops refining once a run hits the cap after a run that worked (finer settings only cost
     more); a loose setting that times out first (SciPy's Radau/BDF at rtol 0.1 can chatter
     through thousands of transitions) does not end the sweep."""
@@ -434,7 +468,42 @@ def _sweep(name: str, method: str, key: str, values: list[float], window: float,
                 rows[nxt] = _row(name, method, key, nxt, window, ref, cap)
                 _log_row(log, rows[nxt])
                 nxt = _default_values(values, rows)
+    if method in SCIPY_METHODS:
+        _bridge(name, method, key, rows, window, ref, cap, log)
     return [rows[v] for v in sorted(rows, reverse=True)]  # loosest first, as the lists are
+
+
+def supplement(out: Path, method: str, values: list[float], cap: float | None = None,
+               log=print) -> dict:
+    """Add runs of ``method`` at ``values`` to an existing out/work_precision.json (same
+    scene, window and cached reference), recompute the speed ratios, rewrite JSON and PNG.
+
+    For a result whose fastest SciPy method is only bounded at the target (``_bridge_values``
+    runs these settings in a new sweep). The added settings are listed under "supplemented".
+    """
+    out = Path(out)
+    res = json.loads((out / "work_precision.json").read_text())
+    name, window = res["scene"], res["window"]["duration"]
+    cap = cap if cap is not None else res["cap_s"]
+    ref = _load_reference(out / res["reference"]["cache"])
+    warm_up(name)
+    key = "rtol" if method != "fixed" else "dt_fixed"
+    rows = [r for r in res["runs"] if r["method"] == method]
+    for v in values:
+        row = _row(name, method, key, v, window, ref, cap)
+        _log_row(log, row)
+        rows = [r for r in rows if r["setting"][key] != v] + [row]
+    rows.sort(key=lambda r: r["setting"][key], reverse=True)
+    others = [r for r in res["runs"] if r["method"] != method]
+    order = ["default", "fixed", *SCIPY_METHODS]
+    res["runs"] = sorted(others + rows, key=lambda r: order.index(r["method"]))
+    res["supplemented"] = res.get("supplemented", []) + [
+        {"method": method, key: list(values), "loadavg": machine_info()["loadavg"]}]
+    by_metric = all_speed_ratios(res["runs"])
+    res["speed_ratios"], res["speed_ratios_by_metric"] = by_metric["worst"], by_metric
+    (out / "work_precision.json").write_text(json.dumps(res, indent=1, allow_nan=False))
+    plot(res, out / "work_precision.png")
+    return res
 
 
 def run_scene(name: str, out: Path, quick: bool = False, cap: float | None = None,

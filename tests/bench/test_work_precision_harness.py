@@ -132,3 +132,14 @@ def test_gap_error_relative_to_the_gap_itself():
     assert e["g_os_rms_m"] == pytest.approx(1e-10, rel=1e-6)
     assert e["g_os"] == pytest.approx(1e-10 / math.sqrt(np.mean(g_ref ** 2)), rel=1e-6)
     assert worst(e) == e["y_o"] and worst({"laser": 1.0, "y_o": None}) is None
+
+
+def test_scipy_rtols_are_bridged_below_a_setting_that_did_not_work():
+    # Radau: rtol 0.1 timed out, 0.01 is already below 1 %: try two rtols in between, looser first.
+    rows = {0.1: {"status": "timeout", "worst_error": None},
+            0.01: {"status": "ok", "worst_error": 9e-3},
+            1e-3: {"status": "ok", "worst_error": 1e-3}}
+    assert wp._bridge_values(rows) == [0.046, 0.022]  # 0.01·10^(2/3), 0.01·10^(1/3), 2 digits
+    rows[0.01]["worst_error"] = 2e-2  # crosses already: nothing to add
+    assert wp._bridge_values(rows) == []
+    assert wp._bridge_values({1e-3: {"status": "ok", "worst_error": 1e-3}}) == []
