@@ -59,28 +59,33 @@ def plot(res: dict, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    labels, node, bare = [], [], []
+    labels, node, bare, cpu = [], [], [], []
     for scene, rows in res["scenes"].items():
         for r in rows["rtf0"]:
             labels.append(f"{scene}\nrtf 0, {r['span_s'] * 1e3:g} ms")
             node.append(r["achieved_rtf"] or 0.0)
             bare.append(r["bare_rtf"] or 0.0)
+            cpu.append(r.get("cpu_rtf") or float("nan"))
         r1 = rows["rtf1"]
         labels.append(f"{scene}\nrtf 1, {r1['sim_s'] * 1e3:g} ms"
                       f"\n{'keeps up' if r1['keeps_up'] else 'falls behind'}")
         node.append(r1["achieved_rtf"] or 0.0)
         bare.append(float("nan"))
+        cpu.append(r1.get("cpu_rtf") or float("nan"))
     fig, ax = plt.subplots(figsize=(max(6.0, 1.3 * len(labels)), 4.5))
     x = range(len(labels))
     ax.bar([i - 0.2 for i in x], node, width=0.4, label="node (achieved)")
     ax.bar([i + 0.2 for i in x], bare, width=0.4, label="bare Simulator, same window")
+    ax.plot([i - 0.2 for i in x], cpu, "kD", ms=5, label="node: simulated s per CPU s")
     ax.axhline(TARGET_RTF, color="C3", ls="--", lw=1, label=f"target {TARGET_RTF:g}")
     ax.axhline(1.0, color="k", ls=":", lw=1)
     ax.set_xticks(list(x))
     ax.set_xticklabels(labels, fontsize=7)
     ax.set_ylabel("real-time factor in contact = simulated / wall time (–)")
+    load = res.get("machine", {}).get("loadavg", [float("nan")])[0]
     ax.set_title(f"node at default rates, contact after {res['t_approach_s']} s "
-                 f"(best of {res['repeats']} at rtf 0)", fontsize=9)
+                 f"(best of {res['repeats']} at rtf 0); load average {load:.1f} on "
+                 f"{res.get('machine', {}).get('nproc', '?')} cores", fontsize=9)
     ax.legend(fontsize=7)
     ax.grid(True, axis="y", alpha=0.3)
     fig.tight_layout()
