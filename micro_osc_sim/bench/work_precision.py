@@ -119,14 +119,19 @@ def _one_run(name: str, method: str, value: float, window: float, ref: dict) -> 
     """One method/setting over the window (in the forked child), best of REPEATS when fast.
 
     On a shared machine the minimum of repeats is the least disturbed measurement; the
-    trajectory is deterministic, so the error is that of any repeat. wall_all: every repeat (s).
+    trajectory is deterministic, so the error is that of any repeat. wall_all: every repeat (s);
+    cpu_s: the least CPU time (s) of the child over the repeats, which the other jobs of a
+    shared machine disturb less than the wall time (reported, not used for the ratios).
     """
     res = _timed_run(name, method, value, window, ref)
-    walls = [res["wall_s"]]
+    walls, cpus = [res["wall_s"]], [res.get("cpu_s")]
     while res["status"] == "ok" and walls[0] < REPEAT_BELOW and len(walls) < REPEATS:
-        walls.append(_timed_run(name, method, value, window, ref)["wall_s"])
+        again = _timed_run(name, method, value, window, ref)
+        walls.append(again["wall_s"])
+        cpus.append(again.get("cpu_s"))
     res["wall_s"] = min(walls)
     res["wall_all"] = walls
+    res["cpu_s"] = min((c for c in cpus if c is not None), default=None)
     return res
 
 
@@ -138,13 +143,13 @@ def _timed_run(name: str, method: str, value: float, window: float, ref: dict) -
     t_end = T_APPROACH + window
     if method in SCIPY_METHODS:
         sim = _prepared(name)
-        w0 = time.perf_counter()
+        w0, c0 = time.perf_counter(), time.process_time()
         try:
             r = sim.reference(t_end, rtol=value, method=method)
         except SimulationError as e:
             return {"wall_s": time.perf_counter() - w0, "status": "failed", "error": None,
                     "detail": str(e)}
-        wall = time.perf_counter() - w0
+        wall, cpu = time.perf_counter() - w0, time.process_time() - c0
         cols = {k: r[k] for k in ("t", "y_laser", "y_o", "g_os")}
         trans = accuracy.from_reference(r["events"], STATE_NAMES)
         detail = f"nfev {r['nfev']}, njev {r['njev']}, {len(trans)} transitions"
@@ -152,13 +157,13 @@ def _timed_run(name: str, method: str, value: float, window: float, ref: dict) -
         ov = (["solver.method='adaptive'", f"solver.rtol={value}"] if method == "default" else
               ["solver.method='fixed'", f"solver.dt_fixed={value}"])
         sim = _prepared(name, ov)
-        w0 = time.perf_counter()
+        w0, c0 = time.perf_counter(), time.process_time()
         try:
             s = sim.advance(t_end)
         except SimulationError as e:
             return {"wall_s": time.perf_counter() - w0, "status": "unstable", "error": None,
                     "detail": str(e)}
-        wall = time.perf_counter() - w0
+        wall, cpu = time.perf_counter() - w0, time.process_time() - c0
         cols = {k: getattr(s, k) for k in ("t", "y_laser", "y_o", "g_os")}
         trans = accuracy.from_simulator(s.events)
         detail = f"{int(sim.counters.steps)} steps, {len(trans)} transitions"
@@ -166,7 +171,7 @@ def _timed_run(name: str, method: str, value: float, window: float, ref: dict) -
     if len(t) != len(ref["t"]) or not np.allclose(t, ref["t"], rtol=0.0, atol=1e-12):
         return {"wall_s": wall, "status": "failed", "error": None,
                 "detail": f"sample times differ from the reference ({len(t)} vs {len(ref['t'])})"}
-    return {"wall_s": wall, "detail": detail, **_accuracy(cols, trans, ref)}
+    return {"wall_s": wall, "cpu_s": cpu, "detail": detail, **_accuracy(cols, trans, ref)}
 
 
 def _accuracy(cols: dict, trans: list, ref: dict) -> dict:
@@ -385,6 +390,7 @@ def _row(name: str, method: str, key: str, v: float, window: float, ref: dict,
             "error": row.get("error"), "error_y_o": row.get("error_y_o"),
             "error_g_os": row.get("error_g_os"), "error_g_os_rms_m": row.get("error_g_os_rms_m"),
             "worst_error": row.get("worst_error"), "events": row.get("events"),
+            "cpu_s": row.get("cpu_s"),
             "status": row["status"], "detail": row["detail"],
             "wall_all": row.get("wall_all", [row["wall_s"]])}
 
