@@ -247,6 +247,8 @@ def wall_at_error(runs: list[dict], target: float = TARGET_ERROR, key: str = "er
 
 def _ratio_kind(kind_d: str | None, kind_s: str | None) -> str:
     """How the ratio wall(SciPy) / wall(default) at the target was obtained."""
+    if kind_d in (None, "not_reached") or kind_s in (None, "not_reached"):
+        return "not_reached"  # no ratio: one of the curves never gets to the target
     if kind_d == "interpolated" and kind_s == "interpolated":
         return "interpolated"
     if kind_d == "upper_bound" and kind_s == "interpolated":
@@ -274,7 +276,8 @@ def speed_ratios(runs: list[dict], target: float = TARGET_ERROR, key: str = "err
             "note": "ratio > 1: the default integrator is that many times faster at equal "
                     "error; kinds: interpolated (both curves cross the target, log-log between "
                     "the bracketing runs of each), lower_bound (the default's loosest run is "
-                    "already below the target), upper_bound, cheapest_runs"}
+                    "already below the target), upper_bound, cheapest_runs, not_reached (no "
+                    "ratio: a curve never gets to the target)"}
 
 
 def all_speed_ratios(runs: list[dict], target: float = TARGET_ERROR) -> dict:

@@ -143,3 +143,10 @@ def test_scipy_rtols_are_bridged_below_a_setting_that_did_not_work():
     rows[0.01]["worst_error"] = 2e-2  # crosses already: nothing to add
     assert wp._bridge_values(rows) == []
     assert wp._bridge_values({1e-3: {"status": "ok", "worst_error": 1e-3}}) == []
+
+
+def test_no_ratio_when_the_default_never_reaches_the_target():
+    runs = _runs("default", 1e-3, 0.5, [5e-2, 2e-2]) + _runs("Radau", 5e-2, 0.5, [0.2, 1e-4])
+    sr = wp.speed_ratios(runs, TARGET, "worst_error")
+    assert sr["default_speedup_vs_fastest_scipy"] is None
+    assert sr["speedup_kind"] == "not_reached"
