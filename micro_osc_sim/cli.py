@@ -62,7 +62,7 @@ def cmd_run(args) -> int:
                      rerun=args.rerun, flush_interval=args.flush_interval,
                      flush_clock=args.flush_clock, samples_per_message=args.samples_per_message,
                      object_state_rate=args.object_state_rate, verbose=args.verbose,
-                     force=args.force)
+                     force=args.force, record=not args.no_record)
 
 
 def cmd_play(args) -> int:
@@ -271,6 +271,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "laser.sample_rate if lower)")
     p.add_argument("--force", action="store_true",
                    help="replace an existing --out bag (default: refuse)")
+    p.add_argument("--no-record", action="store_true",
+                   help="write no bag and no PNG: the same run (same stepping and messages), "
+                   "to compare its wall time with a recorded one")
     p.add_argument("-v", "--verbose", action="store_true",
                    help="print a line to stderr at every bag flush")
     p.set_defaults(func=cmd_run)

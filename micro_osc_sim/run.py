@@ -125,6 +125,29 @@ class _Progress:
             self.bar.close()
 
 
+def _write_png(res, png: Path, name: str) -> str:
+    """The laser PNG beside the bag; what was written, in words (a failure only warns)."""
+    try:
+        png.parent.mkdir(parents=True, exist_ok=True)
+        plot_laser(res.t, res.laser, png, f"{name}: laser displacement")
+    except OSError as e:
+        print(f"warning: cannot write {png}: {e.strerror or e}", file=sys.stderr)
+        return f"no PNG ({png}: {e.strerror or e})"
+    return str(png)
+
+
+def _recording_line(record: bool, sink: float, wall: float, t_open: float,
+                    t_close: float) -> str:
+    """The summary line with the cost of recording (s): in the loop (encoding and writing the
+    messages, part of the wall time) and outside it (opening; closing: summary, fsync)."""
+    if not record:
+        return (f"recording       off (--no-record; messages converted and dropped: "
+                f"{sink:.3f} s of the wall time)")
+    share = f" ({100 * sink / wall:.1f} %)" if wall > 0 else ""
+    return (f"recording       {sink:.3f} s of the wall time{share}; + {t_open:.3f} s open, "
+            f"{t_close:.3f} s close")
+
+
 def _sigterm_to_interrupt(signum, frame):
     raise KeyboardInterrupt
 
@@ -133,8 +156,12 @@ def run_scene(source: str, overrides: list[str], duration: float | None = None,
               out: Path | None = None, rerun: str = "off", flush_interval: float = 1.0,
               flush_clock: str = "wall", samples_per_message: int = SAMPLES_PER_MESSAGE,
               object_state_rate: float | None = None, progress: bool | None = None,
-              verbose: bool = False, force: bool = False) -> int:
+              verbose: bool = False, force: bool = False, record: bool = True) -> int:
     """Run, record ``out`` (.mcap) and ``out`` with .png, print the summary; exit code.
+
+    record False (``--no-record``): the same run (same stepping, same messages converted)
+    with the messages dropped and nothing written, so its wall time is the recorded run's
+    minus the cost of recording.
 
     duration (s) overrides the scene's; flush_interval (s, of ``flush_clock`` 'wall'|'sim')
     bounds what a crash can lose; rerun: off | save:PATH.rrd | spawn | connect[:ADDR];
@@ -142,7 +169,12 @@ def run_scene(source: str, overrides: list[str], duration: float | None = None,
     existing ``out``. InputError (before anything runs) for a value outside its limits.
     """
     from micro_osc_sim.record.msgdefs import RUN_TOPICS
-    from micro_osc_sim.record.recorder import BagRecorder, recording_metadata, refuse_existing
+    from micro_osc_sim.record.recorder import (
+        BagRecorder,
+        NullRecorder,
+        recording_metadata,
+        refuse_existing,
+    )
     from micro_osc_sim.record.rerun_log import RerunLogger, parse_mode
     from micro_osc_sim.record.session import scripted_commands, simulate
     from micro_osc_sim.warmup import compile_all
@@ -164,13 +196,17 @@ def run_scene(source: str, overrides: list[str], duration: float | None = None,
         rr_mode, rr_arg = parse_mode(str(rerun))
     except ValueError as e:
         raise InputError(str(e)) from None
-    out = default_bag_path(scene.name) if out is None else Path(out)
-    if out.is_dir():
-        raise InputError(f"--out {out}: is a directory; give the bag's file name (.mcap)")
-    if not force:
-        why = refuse_existing(out)
-        if why is not None:
-            raise InputError(f"--out {why}")
+    if not record and (out is not None or force):
+        raise InputError("--no-record writes no bag: it cannot be combined with "
+                         f"{'--out' if out is not None else '--force'}")
+    if record:
+        out = default_bag_path(scene.name) if out is None else Path(out)
+        if out.is_dir():
+            raise InputError(f"--out {out}: is a directory; give the bag's file name (.mcap)")
+        if not force:
+            why = refuse_existing(out)
+            if why is not None:
+                raise InputError(f"--out {why}")
     from micro_osc_sim.scene.validity import physics_notes
 
     for line in physics_notes(scene) + script_warnings(scene, T):
@@ -189,8 +225,11 @@ def run_scene(source: str, overrides: list[str], duration: float | None = None,
             print(f"flushed {n} messages up to sim t = {t_ns * 1e-9:.6f} s", file=sys.stderr,
                   flush=True)
 
-    rec = BagRecorder(out, md, flush_interval=flush_interval, flush_clock=flush_clock,
-                      on_flush=on_flush, topics=RUN_TOPICS, overwrite=force)
+    w_open = time.perf_counter()
+    rec = (BagRecorder(out, md, flush_interval=flush_interval, flush_clock=flush_clock,
+                       on_flush=on_flush, topics=RUN_TOPICS, overwrite=force)
+           if record else NullRecorder())
+    t_open = time.perf_counter() - w_open
     rr_log = None
     if rr_mode != "off":
         try:
@@ -212,30 +251,28 @@ def run_scene(source: str, overrides: list[str], duration: float | None = None,
     finally:
         signal.signal(signal.SIGTERM, old_term)
         bar.close()
+        w_close = time.perf_counter()
         rec.close()
+        t_close = time.perf_counter() - w_close
         if rr_log is not None:
             rr_log.close()
     wall = res.wall
-    t_build = time.perf_counter() - t0 - wall
+    t_build = time.perf_counter() - t0 - wall - t_close
     sim = res.sim
     sim_t = sim.t
-    png = out.with_suffix(".png")
-    png_note = str(png)
-    try:
-        png.parent.mkdir(parents=True, exist_ok=True)
-        plot_laser(res.t, res.laser, png, f"{scene.name}: laser displacement")
-    except OSError as e:
-        png_note = f"no PNG ({png}: {e.strerror or e})"
-        print(f"warning: cannot write {png}: {e.strerror or e}", file=sys.stderr)
+    png_note = "no PNG (--no-record)"
+    if record:
+        png_note = _write_png(res, out.with_suffix(".png"), scene.name)
     n = len(res.t)
     tail = res.laser[res.t > 0.8 * sim_t] if n else res.laser
     amp = 0.5 * float(np.ptp(tail if len(tail) else res.laser)) if n else float("nan")
     print(f"scene           {scene.name}")
     print(f"simulated time  {sim_t:.6g} s ({n} laser samples)"
           + (" (interrupted)" if res.interrupted else ""))
-    print(f"wall time       {wall:.3f} s (+ {t_build:.3f} s model build and recording close, "
-          f"{t_compile:.1f} s numba load/compile)")
+    print(f"wall time       {wall:.3f} s (+ {t_build:.3f} s model build, {t_compile:.1f} s "
+          f"numba load/compile)")
     print(f"real-time factor {sim_t / wall:.4g}" if wall > 0 else "real-time factor inf")
+    print(_recording_line(record, res.sink_wall, wall, t_open, t_close))
     print(f"laser amplitude {amp * 1e6:.4f} um over the last 20 % of the run")
     c = sim.counters
     print(f"integrator      {c.steps} steps, {c.rejected} rejected, {c.newton_iterations} "
@@ -247,7 +284,9 @@ def run_scene(source: str, overrides: list[str], duration: float | None = None,
     lifts = sum(e.kind == "lift_off" for e in res.events)
     print(f"outcome         {sim.outcome()} ({lifts} lift-off{'s' if lifts != 1 else ''} from "
           "the substrate; micro_osc_sim/outcome.py)")
-    if rec.error is None:
+    if not record:
+        print("wrote           nothing (--no-record)")
+    elif rec.error is None:
         print(f"wrote           {out} ({rec.count} messages) and {png_note}")
     else:
         print(f"wrote           {rec.on_disk()}; {png_note}")

@@ -35,6 +35,23 @@ def test_run_free_beam_writes_outputs(tmp_path, capsys):
     assert not out.with_suffix(".npz").exists()
 
 
+def test_run_no_record_writes_nothing_and_prints_the_timings(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "free_beam", "--duration", "0.002", "--no-record"]) == 0
+    text = capsys.readouterr().out
+    for line in ("wall time", "real-time factor", "recording       off (--no-record",
+                 "wrote           nothing (--no-record)"):
+        assert line in text
+    assert not any(tmp_path.rglob("*.mcap*")) and not any(tmp_path.rglob("*.png"))
+
+
+def test_recorded_run_prints_what_recording_cost(tmp_path, capsys):
+    assert main(["run", "free_beam", "--duration", "0.002", "--out",
+                 str(tmp_path / "fb.mcap")]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("recording"))
+    assert "s of the wall time" in line and "open" in line and "close" in line
+
+
 def test_bad_scene_is_one_clear_error(capsys):
     assert main(["modes", "paper_5v", "--set", "sphere.radius=-1"]) == 2
     err = capsys.readouterr().err

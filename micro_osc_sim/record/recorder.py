@@ -1,9 +1,10 @@
 """MCAP bag recorder in rosbag2's layout: profile ``ros2``, ``ros2msg`` schemas, CDR messages.
 
 ``write_message(topic, msg, sim_time_ns)`` takes an rclpy message (serialized with
-``rclpy.serialization``) or a plain dict of fields (serialized with mcap_ros2's CDR encoder
-from the .msg schema, no ROS 2 needed). Message log and publish times are simulation time
-in ns.
+``rclpy.serialization``) or a plain dict of fields (``encode_fields``: the fixed-layout types
+with ``record.cdr``, the others with mcap_ros2's CDR encoder from the .msg schema; no ROS 2
+needed); ``write_raw`` takes CDR bytes (the node records the bytes it published). Message log
+and publish times are simulation time in ns.
 
 Crash safety: messages go into zstd-compressed chunks; every ``flush_interval`` (seconds of
 wall time, or of simulation time with ``flush_clock="sim"``) the open chunk is closed and
@@ -35,6 +36,7 @@ import os
 import sys
 import time
 import weakref
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +44,7 @@ import numpy as np
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 
+from micro_osc_sim.record.cdr import ENCODERS
 from micro_osc_sim.record.msgdefs import bag_topic, full_definition, normalize_type, qos_yaml
 from micro_osc_sim.record.msgdefs import topic_type as known_topic_type
 
@@ -112,6 +115,36 @@ def _rclpy_serializer():
     return serialize_message
 
 
+@cache
+def _reference_encoder(type_name: str):
+    """mcap_ros2's CDR encoder of ``type_name``, built from the schema text once per process
+    (building it parses the definition: ~ms, too slow to repeat per recording)."""
+    from mcap_ros2._dynamic import serialize_dynamic
+
+    return serialize_dynamic(type_name, full_definition(type_name))[type_name]
+
+
+def reference_encode(type_name: str, msg: dict) -> bytes:
+    """CDR of a field dict by mcap_ros2's field-by-field encoder (any type; the reference the
+    fast encoders of ``record.cdr`` are tested against)."""
+    if any(isinstance(v, np.ndarray) for v in msg.values()):
+        # outputs.Outputs hands over LaserDisplacement.displacement as a numpy array.
+        msg = {k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in msg.items()}
+    return _reference_encoder(type_name)(msg)
+
+
+def encode_fields(type_name: str, msg: dict) -> bytes:
+    """CDR of a field dict of type 'pkg/msg/Name': the four fixed-layout types of nearly every
+    message through ``record.cdr``, the rest (diagnostics, commands) through the reference."""
+    fast = ENCODERS.get(type_name)
+    if fast is not None:
+        try:
+            return fast(msg)
+        except KeyError:
+            pass  # a partial dict (a hand-written test message): the reference fills defaults
+    return reference_encode(type_name, msg)
+
+
 def ros_type_of(msg: Any) -> str:
     """'pkg/msg/Name' of an rclpy message object (from its generated module)."""
     cls = type(msg)
@@ -172,7 +205,7 @@ class BagRecorder:
         self.counts: dict[str, int] = {}
         self._schemas: dict[str, Any] = {}
         self._channels: dict[str, int] = {}
-        self._encoders: dict[str, Any] = {}
+        self._routes: dict[str, tuple[str, str]] = {}  # topic as given -> (bag topic, type)
         self._serialize = None
         self._serialize_tried = False
         self._last_wall = time.monotonic()
@@ -275,16 +308,7 @@ class BagRecorder:
                 raise TypeError(f"{type(msg).__name__} is not a dict and rclpy is not "
                                 f"importable to serialize it")
             return self._serialize(msg)
-        if any(isinstance(v, np.ndarray) for v in msg.values()):
-            # outputs.Outputs hands over LaserDisplacement.displacement as a numpy array.
-            msg = {k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in msg.items()}
-        enc = self._encoders.get(type_name)
-        if enc is None:
-            from mcap_ros2._dynamic import serialize_dynamic
-
-            enc = serialize_dynamic(type_name, full_definition(type_name))[type_name]
-            self._encoders[type_name] = enc
-        return enc(msg)
+        return encode_fields(type_name, msg)
 
     def write_message(self, topic: str, msg: Any, sim_time_ns: int,
                       msg_type: str | None = None) -> None:
@@ -295,16 +319,26 @@ class BagRecorder:
         """
         if not self.ok:
             return
+        if msg_type is None and isinstance(msg, dict):
+            # The topic table lookup once per topic: this is the path of every message of run.
+            route = self._routes.get(topic)
+            if route is None:
+                route = self._routes[topic] = self._route(topic)
+            topic, type_name = route
+            self._add(topic, type_name, encode_fields(type_name, msg), int(sim_time_ns))
+            return
         topic = bag_topic(topic)
-        if msg_type is not None:
-            type_name = normalize_type(msg_type)
-        elif not isinstance(msg, dict):
-            type_name = ros_type_of(msg)
-        else:
-            type_name = known_topic_type(topic)
-            if type_name is None:
-                raise KeyError(f"unknown topic {topic}: pass msg_type='pkg/msg/Name'")
+        type_name = normalize_type(msg_type) if msg_type is not None else ros_type_of(msg)
         self._add(topic, type_name, self._encode(type_name, msg), int(sim_time_ns))
+
+    @staticmethod
+    def _route(topic: str) -> tuple[str, str]:
+        """(bag topic, 'pkg/msg/Name') of a dict message on ``topic`` (from the topic table)."""
+        bag = bag_topic(topic)
+        type_name = known_topic_type(bag)
+        if type_name is None:
+            raise KeyError(f"unknown topic {bag}: pass msg_type='pkg/msg/Name'")
+        return bag, type_name
 
     def write_raw(self, topic: str, type_name: str, data: bytes, sim_time_ns: int) -> None:
         """Record already-serialized CDR ``data`` of type 'pkg/msg/Name' (copying bags)."""
@@ -315,14 +349,17 @@ class BagRecorder:
     def _add(self, topic: str, type_name: str, data: bytes, t_ns: int) -> None:
         """Write one CDR message on ``topic`` at sim time t_ns (ns); a write error stops recording."""
         try:
-            cid = self._channel(topic, type_name)
+            cid = self._channels.get(topic)
+            if cid is None:
+                cid = self._channel(topic, type_name)
+            seq = self.counts.get(topic, 0)
             self._writer.add_message(cid, log_time=t_ns, data=data, publish_time=t_ns,
-                                     sequence=self.counts.get(topic, 0))
+                                     sequence=seq)
         except OSError as e:
             self._fail(e)
             return
         self.count += 1
-        self.counts[topic] = self.counts.get(topic, 0) + 1
+        self.counts[topic] = seq + 1
         self._last_ns = t_ns
         self._maybe_flush(t_ns)
 

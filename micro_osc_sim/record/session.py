@@ -57,6 +57,12 @@ class RunResult:
     error: SimulationError | None = None
     rejected: list[str] = field(default_factory=list)
     events: list[Event] = field(default_factory=list)
+    # Wall time (s) of ``wall`` spent in the sink's write_message (encoding and writing the
+    # messages: the cost of recording, the rest is simulation and conversion to fields).
+    sink_wall: float = 0.0
+    # This thread's CPU time (s) in the loop: unlike ``wall`` not lengthened by other
+    # processes on a shared machine (benchmarks compare it).
+    cpu: float = 0.0
 
 
 def simulate(scene, commands: list[tuple[float, object]], sink, duration: float | None = None,
@@ -85,11 +91,14 @@ def simulate(scene, commands: list[tuple[float, object]], sink, duration: float 
         # Log times never go back in the file (the last laser block may end before a
         # command at the very end of the run).
         nonlocal last_ns
+        w0 = time.perf_counter()
         for topic, fields, t_ns in msgs:
             last_ns = max(last_ns, t_ns)
             sink.write_message(topic, fields, last_ns)
+        res.sink_wall += time.perf_counter() - w0
 
     t0 = time.perf_counter()
+    c0 = time.thread_time()
     ses.wall0 = t0
     try:
         while True:
@@ -111,7 +120,10 @@ def simulate(scene, commands: list[tuple[float, object]], sink, duration: float 
     except KeyboardInterrupt:
         res.interrupted = True
     wall = time.perf_counter() - t0
+    res.cpu = time.thread_time() - c0
+    sink_wall = res.sink_wall  # of the loop only, like wall
     emit(ses.finish(DIAG_WARN, "interrupted") if res.interrupted else ses.finish(DIAG_OK))
+    res.sink_wall = sink_wall
     res.wall = wall
     if t_parts:
         res.t, res.laser = np.concatenate(t_parts), np.concatenate(l_parts)

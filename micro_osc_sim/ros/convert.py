@@ -1,8 +1,9 @@
 """Message conversion: ``micro_osc_sim.outputs`` field dicts to rclpy messages (SI units).
 
-The laser samples go in as one ``array.array('d')`` built from the numpy buffer (a memcpy):
-the generated setter takes it without a per-element check, so there is no per-sample Python
-work anywhere on the publishing path.
+The node publishes the fixed-layout types (laser, object/state, stage/state, /clock,
+drive/state) as CDR bytes from ``record.cdr`` instead; the builders here serve the other
+types, the tools (send, tests) and anyone who wants message objects. The laser samples go in
+as one ``array.array('d')`` built from the numpy buffer (a memcpy).
 """
 
 from __future__ import annotations
@@ -103,29 +104,6 @@ def stage_state_msg(f: dict) -> StageState:
 def clock_msg(f: dict) -> Clock:
     """rosgraph_msgs/Clock from outputs fields."""
     return _fill_clock(Clock(), f)
-
-
-class Reused:
-    """Fields -> rclpy messages, refilling one message object per type instead of building new
-    nested objects (a generated __init__ also builds a default for every nested field: 4-6
-    objects per message). Only for callers that use the message at once: ``publish`` and the
-    recorder serialize it before returning."""
-
-    def __init__(self):
-        self._laser, self._object = LaserDisplacement(), ObjectState()
-        self._stage, self._clock = StageState(), Clock()
-
-    def laser(self, f: dict) -> LaserDisplacement:
-        return _fill_laser(self._laser, f)
-
-    def object_state(self, f: dict) -> ObjectState:
-        return _fill_object_state(self._object, f)
-
-    def stage_state(self, f: dict) -> StageState:
-        return _fill_stage_state(self._stage, f)
-
-    def clock(self, f: dict) -> Clock:
-        return _fill_clock(self._clock, f)
 
 
 def diagnostics_msg(f: dict) -> DiagnosticArray:

@@ -9,7 +9,9 @@ at least bridge.MIN_CHUNK s) and publishes what fell due; commands and service c
 between ticks and take effect at the simulation time at which they are received.
 
 Every message comes from ``micro_osc_sim.outputs`` (via the bridge), the conversion ``run``
-uses too; this module only turns the field dicts into rclpy messages, publishes and records.
+uses too; this module only turns the field dicts into what it publishes and records: CDR
+bytes for the fixed-layout types (``record.cdr``, the encoder of run's bags: one encoding, no
+rclpy message objects), rclpy messages for the others (``ros/convert.py``).
 """
 
 from __future__ import annotations
@@ -60,6 +62,8 @@ from micro_osc_sim.outputs import (
     STOP,
     to_ns,
 )
+from micro_osc_sim.record import cdr
+from micro_osc_sim.record.msgdefs import TOPICS
 from micro_osc_sim.ros import convert
 from micro_osc_sim.ros.bridge import (
     MIN_CHUNK,
@@ -143,17 +147,18 @@ class SimNode(Node):
         self.sub_approach = self._command_subscription(StageApproach, "stage/approach")
         self.sub_stop = self._command_subscription(Empty, "stage/stop")
         self._command_subs = (self.sub_drive, self.sub_approach, self.sub_stop)
-        # Bag topic -> (publisher, fields -> message); command topics are recorded only.
-        reused = convert.Reused()  # publish and the recorder serialize at once
+        # Bag topic -> (publisher, fields -> message, topic name, type); command topics are
+        # recorded only. The fixed-layout types are encoded once, by the encoder of run's bags
+        # (record.cdr): the node publishes those CDR bytes and records the very same bytes.
         self._outputs = {
-            topic: (pub, to_msg, pub.topic_name) for topic, pub, to_msg in (
-                (LASER, self.pub_laser, reused.laser),
-                (OBJECT, self.pub_object, reused.object_state),
-                (STAGE, self.pub_stage, reused.stage_state),
-                (CLOCK, self.pub_clock, reused.clock),
+            topic: (pub, to_msg, pub.topic_name, TOPICS[topic]) for topic, pub, to_msg in (
+                (LASER, self.pub_laser, cdr.encode_laser),
+                (OBJECT, self.pub_object, cdr.encode_object_state),
+                (STAGE, self.pub_stage, cdr.encode_stage_state),
+                (CLOCK, self.pub_clock, cdr.encode_clock),
                 (DIAGNOSTICS, self.pub_diag, convert.diagnostics_msg),
                 (COMMAND_STATUS, self.pub_status, convert.command_status_msg),
-                (DRIVE_STATE, self.pub_drive_state, convert.drive_voltage_msg))}
+                (DRIVE_STATE, self.pub_drive_state, cdr.encode_drive))}
         self._command_topics = {DRIVE: self.sub_drive.topic_name,
                                 APPROACH: self.sub_approach.topic_name,
                                 STOP: self.sub_stop.topic_name}
@@ -445,15 +450,18 @@ class SimNode(Node):
             if entry is None:
                 self._record(self._command_topics[topic], fields, t_ns)
                 continue
-            pub, to_msg, name = entry
+            pub, to_msg, name, type_name = entry
             msg = to_msg(fields)
             try:
-                pub.publish(msg)
+                pub.publish(msg)  # rclpy publishes bytes as serialized CDR
             except Exception:  # noqa: BLE001 - only tolerated while shutting down
                 if not at_shutdown:
                     raise
             if self.recorder is not None:
-                self.recorder.write_message(name, msg, t_ns)
+                if isinstance(msg, bytes):
+                    self.recorder.write_raw(name, type_name, msg, t_ns)
+                else:
+                    self.recorder.write_message(name, msg, t_ns)
 
     def _record(self, topic: str, msg, t_ns: int) -> None:
         if self.recorder is not None:

@@ -59,6 +59,8 @@ BAD_FLAGS = [
     (["run", "free_beam", "--flush-interval", "1e9"], ["--flush-interval", "limit 3600 s"]),
     (["run", "free_beam", "--rerun", "bogus"], ["--rerun", "bogus", "save:PATH.rrd"]),
     (["run", "free_beam", "--flush-clock", "moon"], ["--flush-clock", "moon"]),
+    (["run", "free_beam", "--no-record", "--out", "x.mcap"], ["--no-record", "--out"]),
+    (["run", "free_beam", "--no-record", "--force"], ["--no-record", "--force"]),
     (["paper", "--ensemble", "1"], ["--ensemble", "2"]),
     (["paper", "--ensemble", "nan"], ["--ensemble"]),
     (["paper", "--workers", "-1"], ["--workers", "0"]),
