@@ -196,28 +196,40 @@ def measure_scene(name: str, repeats: int, tmp: Path, node: NodeTimer | None) ->
     return out
 
 
+def _fmt(v: float | None) -> str:
+    return "n/a" if v is None else f"{v:.3f}"
+
+
 def plot(results: list[dict], path: Path) -> None:
     """Bars of the best wall time per mode and scene (ms), the ratios written on them."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import numpy as np
 
     keys = [k for k in ("bare", "no_record", "recorded", "recorded_total", "node")
             if all(k in r["best_wall_s"] for r in results)]
     fig, axes = plt.subplots(1, len(results), figsize=(5.5 * len(results), 4), dpi=110,
                              squeeze=False)
     for ax, r in zip(axes[0], results, strict=True):
+        x = np.arange(len(keys))
         ms = [r["best_wall_s"][k] * 1e3 for k in keys]
-        bars = ax.bar(keys, ms, color=["0.5", "C0", "C1", "C3", "C2"][:len(keys)])
+        bars = ax.bar(x - 0.2, ms, 0.4, color="C0", label="wall")
         for b, k in zip(bars, keys, strict=True):
             ax.text(b.get_x() + b.get_width() / 2, b.get_height(),
-                    f"RTF {r['rtf'][k]:.3g}", ha="center", va="bottom", fontsize=8)
-        ax.set_ylabel(f"best wall time of {r['repeats']} (ms)")
+                    f"RTF {r['rtf'][k]:.3g}", ha="center", va="bottom", fontsize=7)
+        # CPU time of this thread: not lengthened by other processes on a shared machine.
+        cpu = [(r["best_cpu_s"].get(k) or np.nan) * 1e3 for k in keys]
+        ax.bar(x + 0.2, cpu, 0.4, color="C1", label="cpu (this thread)")
+        ax.set_xticks(x, keys)
+        ax.legend(fontsize=7)
+        ax.set_ylabel(f"best of {r['repeats']} (ms)")
         rat = r["ratio"]
         ax.set_title(f"{r['scene']} ({r['duration_s'] * 1e3:g} ms): recorded/no-record "
-                     f"{rat['recorded_over_no_record_wall']:.3f} (best wall), "
-                     f"{rat['recorded_over_unrecorded_in_run']:.3f} (in run)"
+                     f"{rat['recorded_over_no_record_wall']:.3f} wall, "
+                     f"{_fmt(rat['recorded_over_no_record_cpu'])} cpu, "
+                     f"{rat['recorded_over_unrecorded_in_run']:.3f} in run"
                      + (f"\nnode/bare RTF {rat['node_rtf_over_bare_wall']:.3f} (wall), "
                         f"{rat['node_rtf_over_bare_cpu']:.3f} (cpu)"
                         if "node_rtf_over_bare_wall" in rat else ""), fontsize=9)
