@@ -842,7 +842,9 @@ class Simulator:
     def _coupled_samples(self, rows: np.ndarray) -> Samples:
         ts = rows[:, L.S_T]
         stage = self._stage_track(ts)
-        y_l = rows[:, L.S_YL]
+        # Contiguous: the meter's compiled readout then sees the same array type as in free
+        # flight (one machine-code version, loaded by the warm-up), not a strided column view.
+        y_l = np.ascontiguousarray(rows[:, L.S_YL])
         d, status = self.laser.measure(y_l)
         return Samples(ts, d, status, y_l, rows[:, L.S_YB], stage, self._moving_column(ts),
                        rows[:, L.S_YO],
