@@ -6,6 +6,7 @@ Following MuJoCo's split, the Model is built once per scene and never changes du
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -182,16 +183,57 @@ def _air_pde(scene: Scene) -> AirPDE:
     return AirPDE(r, par, sc.model.air_pde_qs_error)
 
 
+# The Model's costly parts (FEM + eigen-solve, the k_mv calibration, the quasi-static air-film
+# table: 0.1–0.6 s of a 0.03 s scene's build) are pure functions of a few scene values, so each
+# process keeps the last few: a sweep worker builds one Model per point, and most sweep axes
+# (voltage, humidity, approach speed, drive phase) change none of them. Same process, same
+# inputs, same BLAS: the cached parts are bit-identical to rebuilt ones. Nothing mutates them
+# (the Model is immutable; the kernels only read these arrays).
+PART_CACHE_SIZE = 8
+
+
+@functools.lru_cache(maxsize=PART_CACHE_SIZE)
+def cached_modal_beam(props: BeamProperties, n_elements: int, n_modes: int, mode_cutoff: float,
+                      residual: bool) -> ModalBeam:
+    """``build_modal_beam`` memoised per process (arguments as there; SI)."""
+    return build_modal_beam(props, n_elements=n_elements, n_modes=n_modes,
+                            mode_cutoff=mode_cutoff, residual=residual)
+
+
+@functools.lru_cache(maxsize=PART_CACHE_SIZE)
+def _cached_k_mv(beam_key: tuple, x_c: float, amplitude: float, voltage: float,
+                 omega: float) -> float:
+    """``calibrate_k_mv`` (N·m/V) on ``cached_modal_beam(*beam_key)``, memoised (a ValueError
+    is not cached: it is raised again on every build)."""
+    return calibrate_k_mv(cached_modal_beam(*beam_key), x_c, amplitude, voltage, omega)
+
+
+@functools.lru_cache(maxsize=PART_CACHE_SIZE)
+def _cached_air_table(r0: float, h_lo: float, mu_air: float, lam: float, flow_factor: str,
+                      accommodation: float) -> AirQSTable:
+    """``build_air_qs_table`` (sphere radius, film m; air viscosity Pa·s; mean free path m) on
+    the flow-factor table of (flow_factor, accommodation), memoised."""
+    log_d, qp = qp_table(flow_factor, accommodation)
+    return build_air_qs_table(r0, h_lo, mu_air, lam, log_d, qp)
+
+
+def clear_part_cache() -> None:
+    """Forget the memoised Model parts (for tests and memory-bound callers)."""
+    for f in (cached_modal_beam, _cached_k_mv, _cached_air_table):
+        f.cache_clear()
+
+
 def build_model(scene: Scene) -> Model:
     """Compile a scene (FEM, modes, calibration, interface and solver parameters) into a Model."""
     m = scene.model
-    beam = build_modal_beam(beam_properties(scene), n_elements=m.n_elements, n_modes=m.n_modes,
-                            mode_cutoff=m.mode_cutoff, residual=m.residual_flexibility)
+    beam_key = (beam_properties(scene), m.n_elements, m.n_modes, m.mode_cutoff,
+                m.residual_flexibility)
+    beam = cached_modal_beam(*beam_key)
     p = scene.piezo
     if p.k_mv == "calibrate":
         try:
-            k_mv = calibrate_k_mv(beam, scene.sphere.contact_point, p.calibration_amplitude,
-                                  p.calibration_voltage, p.calibration_omega)
+            k_mv = _cached_k_mv(beam_key, scene.sphere.contact_point, p.calibration_amplitude,
+                                p.calibration_voltage, p.calibration_omega)
         except ValueError as e:
             # The loader cannot see this (it needs the beam's modes): the first build refuses.
             raise SceneError(f"'{scene.name}'", [
@@ -213,8 +255,8 @@ def build_model(scene: Scene) -> Model:
     air = None
     if m.air_film != "off" or m.after_liftoff == "air_film":
         f = scene.fluid
-        air = build_air_qs_table(scene.sphere.radius, scene.sphere.film, f.air_viscosity,
-                                 f.mean_free_path, log_d, qp)
+        air = _cached_air_table(scene.sphere.radius, scene.sphere.film, f.air_viscosity,
+                                f.mean_free_path, m.flow_factor, m.accommodation)
     s = scene.solver
     solver = SolverOptions(s.method, s.rtol, s.atol, s.dt_fixed, s.dt_max, s.energy_balance,
                            s.air_force_fraction, s.skip_rest)

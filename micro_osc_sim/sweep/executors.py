@@ -82,15 +82,39 @@ class InlineExecutor:
         pass
 
 
+# Items per pool task (``PoolExecutor``, chunk=None): a task's round trip through the parent
+# (result pickled back, the next call queued by the pool's manager thread) costs milliseconds
+# on a busy machine, while a worker with nothing queued waits; on 2 shared cores it was 7 ms
+# of a 26 ms point (issue 16, bench/sweep_scaling.py). Chunks bound it; CHUNKS_PER_WORKER
+# keeps the end of a batch balanced (the last task of a worker is at most ~1/8 of its share)
+# and MAX_CHUNK bounds the finished points a killed sweep loses (a chunk's rows come back
+# together).
+CHUNKS_PER_WORKER = 8
+MAX_CHUNK = 4
+
+
+def chunk_size(n_items: int, n_workers: int) -> int:
+    """Items per task for n_items on n_workers (>= 1, <= MAX_CHUNK)."""
+    return max(1, min(MAX_CHUNK, n_items // (max(1, n_workers) * CHUNKS_PER_WORKER)))
+
+
+def _run_chunk(fn: Callable, items: list) -> list:
+    """fn over a chunk of items in a worker, in order (fn does not raise: runner.run_point)."""
+    return [fn(it) for it in items]
+
+
 class PoolExecutor:
     """``n`` local worker processes (spawned: no state inherited from the parent), each
-    warmed up once by its initializer. A pool broken by a dying worker is rebuilt (up to
+    warmed up once by its initializer. Items go to the workers in chunks (``chunk_size``, or
+    ``chunk`` items per task). A pool broken by a dying worker is rebuilt (up to
     ``max_restarts`` times) and its unfinished items are resubmitted."""
 
-    def __init__(self, n: int, max_restarts: int = 2, initializer: Callable | None = ensure_warm):
+    def __init__(self, n: int, max_restarts: int = 2, initializer: Callable | None = ensure_warm,
+                 chunk: int | None = None):
         self.n = max(1, int(n))
         self.max_restarts = max_restarts
         self.initializer = initializer
+        self.chunk = chunk
         self._pool: ProcessPoolExecutor | None = None
 
     def _new_pool(self) -> ProcessPoolExecutor:
@@ -128,9 +152,11 @@ class PoolExecutor:
         while todo:
             if self._pool is None:  # kept across run() calls: workers stay warm
                 self._pool = self._new_pool()
+            k = self.chunk or chunk_size(len(todo), self.n)
+            chunks = [todo[i:i + k] for i in range(0, len(todo), k)]
             # New workers start during submit; they get one-thread BLAS.
             with single_thread_blas_env():
-                futs = {self._pool.submit(fn, it): it for it in todo}
+                futs = {self._pool.submit(_run_chunk, fn, c): c for c in chunks}
             todo = []
             broken = False
             pending = set(futs)
@@ -141,12 +167,13 @@ class PoolExecutor:
                         res = f.result()
                     except BrokenProcessPool:
                         broken = True
-                        todo.append(futs[f])
+                        todo.extend(futs[f])
                         continue
                     except Exception as e:  # noqa: BLE001 - reported, the sweep goes on
-                        yield futs[f], None, f"{type(e).__name__}: {e}"
+                        for it in futs[f]:
+                            yield it, None, f"{type(e).__name__}: {e}"
                         continue
-                    yield futs[f], res, None
+                    yield from ((it, r, None) for it, r in zip(futs[f], res, strict=True))
             if broken:
                 self._pool.shutdown(wait=True, cancel_futures=True)
                 self._pool = None

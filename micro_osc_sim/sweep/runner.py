@@ -73,8 +73,10 @@ def run_point(point: dict) -> dict:
         from micro_osc_sim.simulator import Simulator
 
         t0 = time.perf_counter()
+        c0 = time.process_time()
         scene = Scene.model_validate(point["scene"])
         T = scene.duration
+        t_val = time.perf_counter()
         if point.get("bag"):
             sim, s, err, run_wall = _run_recorded(scene, T, point["bag"])
         else:
@@ -86,6 +88,12 @@ def run_point(point: dict) -> dict:
         omega = 2 * math.pi * scene.drive.frequency
         row.update(point_metrics(s, s.events, point["t_approach"], point["settle"],
                                  point["n_peaks"], omega, scene.sphere.present))
+        # Where the point's wall time went (s; in the point file, not the table): scene
+        # validation, model build (+ recorder set-up with --bags), the run, the metrics; and
+        # the process CPU time of all of it (wall − CPU = waiting for a core).
+        row["timing_s"] = {"validate": t_val - t0, "build": (t1 - t_val) - run_wall,
+                           "run": run_wall, "metrics": time.perf_counter() - t1,
+                           "cpu": time.process_time() - c0}
         row["steps"] = int(sim.counters.steps)
         row["energy_residual"] = (float(sim.energy_report()["residual"]) if sim.counters.steps
                                   else math.nan)
