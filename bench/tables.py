@@ -2,9 +2,10 @@
 
     .venv/bin/python bench/tables.py [--dir out/bench]
 
-Reads DIR/<scene>/work_precision.json (``micro-osc-sim bench work-precision``) and DIR/rtf.json
-(``micro-osc-sim bench rtf``) and prints the tables the doc quotes, so every number there comes
-from a file a command wrote.
+Reads DIR/<scene>/work_precision.json (``micro-osc-sim bench work-precision``), DIR/rtf.json
+(``micro-osc-sim bench rtf``), DIR/first_run/first_run.json (``bench/first_run.py``) and
+DIR/sweep_scaling/sweep_scaling.json (``bench/sweep_scaling.py``) and prints the tables the
+doc quotes, so every number there comes from a file a command wrote.
 """
 
 from __future__ import annotations
@@ -66,6 +67,42 @@ def rtf_table(d: dict) -> str:
     return "\n".join(lines)
 
 
+def first_run_table(d: dict) -> str:
+    """First run against later runs per scene and code tree (bench/first_run.py)."""
+    trees = list(d["trees"])
+    lines = ["| scene | " + " | ".join(
+        f"{t}: first / later (s), ratio, late kernels (s)" for t in trees) + " |",
+        "|---|" + "---|" * len(trees)]
+    scenes = list(dict.fromkeys(k for t in trees for k in d["trees"][t]))
+    for sc in scenes:
+        cells = []
+        for t in trees:
+            r = d["trees"][t].get(sc, {})
+            if "first_run_s" not in r:
+                cells.append("–")
+                continue
+            cells.append(f"{r['first_run_s']:.4f} / {r['later_median_s']:.4f}, "
+                         f"×{r['ratio_first_to_later']:.2f}, {r['first_late_kernel_s']:.4f}")
+        lines.append(f"| {sc} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def sweep_scaling_table(d: dict) -> str:
+    """Points/s, scaling and the per-point accounting per code tree (bench/sweep_scaling.py)."""
+    lines = ["| tree | back end | workers | chunk | points/s | scaling (goal ≥ 0.8) | compute s/pt "
+             "| overhead s/pt | build s/pt | run s/pt | start-up s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for t, tree in d["trees"].items():
+        for r in tree.get("runs", []):
+            lines.append(
+                f"| {t} | {r['backend']} | {r['workers']} | {r.get('chunk', '–')} | "
+                f"{r['points_per_s']:.3g} | {_g(r.get('scaling'), '.2f')} | "
+                f"{r['compute_s_per_point']:.3g} | {r['overhead_s_per_point']:+.3g} | "
+                f"{_g(r.get('build_s_per_point'))} | {_g(r.get('run_s_per_point'))} | "
+                f"{_g(r.get('startup_s'), '.1f')} |")
+    return "\n".join(lines)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dir", default="out/bench", help="where the benchmarks wrote their JSON")
@@ -76,6 +113,12 @@ def main() -> int:
     p = root / "rtf.json"
     if p.is_file():
         print(rtf_table(json.loads(p.read_text())))
+    p = root / "first_run" / "first_run.json"
+    if p.is_file():
+        print("", first_run_table(json.loads(p.read_text())), sep="\n")
+    p = root / "sweep_scaling" / "sweep_scaling.json"
+    if p.is_file():
+        print("", sweep_scaling_table(json.loads(p.read_text())), sep="\n")
     return 0
 
 
