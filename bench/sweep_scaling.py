@@ -157,10 +157,11 @@ def _executor_run(backend: str, workers: int, n_points: int, chunk: str = "auto"
         pts = _points(n_points, 0.0)  # built (scenes validated) before the clock starts
         pids = ex.worker_pids() if hasattr(ex, "worker_pids") else []
         t1 = time.perf_counter()
-        c1 = time.process_time() + _proc_cpu(pids)
+        p1, w1 = time.process_time(), _proc_cpu(pids)
         rows = [r for _, r, fail in ex.run(run_point, pts) if fail is None]
         t2 = time.perf_counter()
-        cpu = time.process_time() + _proc_cpu(pids) - c1
+        parent_cpu, worker_cpu = time.process_time() - p1, _proc_cpu(pids) - w1
+        cpu = parent_cpu + worker_cpu
     finally:
         ex.close()
     elapsed = t2 - t1
@@ -172,6 +173,12 @@ def _executor_run(backend: str, workers: int, n_points: int, chunk: str = "auto"
             "elapsed_s": elapsed, "points_per_s": len(rows) / elapsed,
             # CPU of the parent and the workers over the batch (Linux; None for Dask).
             "cpu_total_s_per_point": cpu / len(rows) if pids else None,
+            "cpu_parent_s_per_point": parent_cpu / len(rows) if pids else None,
+            # The workers' CPU outside the points (receiving chunks, returning rows, idle
+            # threads): their total from /proc less the points' own (timing_s cpu).
+            "cpu_workers_outside_points_s_per_point": (
+                worker_cpu / len(rows) - br["cpu_s_per_point"]
+                if pids and "cpu_s_per_point" in br else None),
             "overhead_s_per_point": overhead, **br, **side,
             "other_overhead_s_per_point": overhead - side["pickle_s_per_point"]
             - side["store_s_per_point"]}

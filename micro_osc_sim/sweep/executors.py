@@ -82,22 +82,6 @@ class InlineExecutor:
         pass
 
 
-# Items per pool task (``PoolExecutor``, chunk=None): a task's round trip through the parent
-# (result pickled back, the next call queued by the pool's manager thread) costs milliseconds
-# on a busy machine, while a worker with nothing queued waits; on 2 shared cores it was 7 ms
-# of a 26 ms point (issue 16, bench/sweep_scaling.py). Chunks bound it; CHUNKS_PER_WORKER
-# keeps the end of a batch balanced (the last task of a worker is at most ~1/8 of its share)
-# and MAX_CHUNK bounds the finished points a killed sweep loses (a chunk's rows come back
-# together).
-CHUNKS_PER_WORKER = 8
-MAX_CHUNK = 4
-
-
-def chunk_size(n_items: int, n_workers: int) -> int:
-    """Items per task for n_items on n_workers (>= 1, <= MAX_CHUNK)."""
-    return max(1, min(MAX_CHUNK, n_items // (max(1, n_workers) * CHUNKS_PER_WORKER)))
-
-
 def _run_chunk(fn: Callable, items: list) -> list:
     """fn over a chunk of items in a worker, in order (fn does not raise: runner.run_point)."""
     return [fn(it) for it in items]
@@ -105,9 +89,11 @@ def _run_chunk(fn: Callable, items: list) -> list:
 
 class PoolExecutor:
     """``n`` local worker processes (spawned: no state inherited from the parent), each
-    warmed up once by its initializer. Items go to the workers in chunks (``chunk_size``, or
-    ``chunk`` items per task). A pool broken by a dying worker is rebuilt (up to
-    ``max_restarts`` times) and its unfinished items are resubmitted."""
+    warmed up once by its initializer. One item per task, or ``chunk`` items per task (a
+    chunk's results come back together: fewer round trips through the parent, but a killed
+    sweep loses the chunks that were running; bench/sweep_scaling.py --chunks measured no
+    consistent gain on 2 shared cores, so it is not the default). A pool broken by a dying
+    worker is rebuilt (up to ``max_restarts`` times) and its unfinished items are resubmitted."""
 
     def __init__(self, n: int, max_restarts: int = 2, initializer: Callable | None = ensure_warm,
                  chunk: int | None = None):
@@ -152,7 +138,7 @@ class PoolExecutor:
         while todo:
             if self._pool is None:  # kept across run() calls: workers stay warm
                 self._pool = self._new_pool()
-            k = self.chunk or chunk_size(len(todo), self.n)
+            k = max(1, int(self.chunk or 1))
             chunks = [todo[i:i + k] for i in range(0, len(todo), k)]
             # New workers start during submit; they get one-thread BLAS.
             with single_thread_blas_env():

@@ -1,12 +1,6 @@
-"""Pool tasks carry chunks of points (issue 16 goal 6): every item once, in its own row."""
+"""Pool tasks can carry chunks of points (PoolExecutor(chunk=k)): every item once, with its result."""
 
-from micro_osc_sim.sweep.executors import MAX_CHUNK, PoolExecutor, chunk_size
-
-
-def test_chunk_size_bounds():
-    assert chunk_size(0, 2) == 1 and chunk_size(5, 2) == 1
-    assert chunk_size(10_000, 2) == MAX_CHUNK
-    assert 1 <= chunk_size(40, 2) <= MAX_CHUNK
+from micro_osc_sim.sweep.executors import PoolExecutor
 
 
 def test_chunked_pool_returns_every_item_once():
