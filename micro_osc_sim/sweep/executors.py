@@ -82,15 +82,25 @@ class InlineExecutor:
         pass
 
 
+def _run_chunk(fn: Callable, items: list) -> list:
+    """fn over a chunk of items in a worker, in order (fn does not raise: runner.run_point)."""
+    return [fn(it) for it in items]
+
+
 class PoolExecutor:
     """``n`` local worker processes (spawned: no state inherited from the parent), each
-    warmed up once by its initializer. A pool broken by a dying worker is rebuilt (up to
-    ``max_restarts`` times) and its unfinished items are resubmitted."""
+    warmed up once by its initializer. One item per task, or ``chunk`` items per task (a
+    chunk's results come back together: fewer round trips through the parent, but a killed
+    sweep loses the chunks that were running; bench/sweep_scaling.py --chunks measured no
+    consistent gain on 2 shared cores, so it is not the default). A pool broken by a dying
+    worker is rebuilt (up to ``max_restarts`` times) and its unfinished items are resubmitted."""
 
-    def __init__(self, n: int, max_restarts: int = 2, initializer: Callable | None = ensure_warm):
+    def __init__(self, n: int, max_restarts: int = 2, initializer: Callable | None = ensure_warm,
+                 chunk: int | None = None):
         self.n = max(1, int(n))
         self.max_restarts = max_restarts
         self.initializer = initializer
+        self.chunk = chunk
         self._pool: ProcessPoolExecutor | None = None
 
     def _new_pool(self) -> ProcessPoolExecutor:
@@ -128,9 +138,11 @@ class PoolExecutor:
         while todo:
             if self._pool is None:  # kept across run() calls: workers stay warm
                 self._pool = self._new_pool()
+            k = max(1, int(self.chunk or 1))
+            chunks = [todo[i:i + k] for i in range(0, len(todo), k)]
             # New workers start during submit; they get one-thread BLAS.
             with single_thread_blas_env():
-                futs = {self._pool.submit(fn, it): it for it in todo}
+                futs = {self._pool.submit(_run_chunk, fn, c): c for c in chunks}
             todo = []
             broken = False
             pending = set(futs)
@@ -141,12 +153,13 @@ class PoolExecutor:
                         res = f.result()
                     except BrokenProcessPool:
                         broken = True
-                        todo.append(futs[f])
+                        todo.extend(futs[f])
                         continue
                     except Exception as e:  # noqa: BLE001 - reported, the sweep goes on
-                        yield futs[f], None, f"{type(e).__name__}: {e}"
+                        for it in futs[f]:
+                            yield it, None, f"{type(e).__name__}: {e}"
                         continue
-                    yield futs[f], res, None
+                    yield from ((it, r, None) for it, r in zip(futs[f], res, strict=True))
             if broken:
                 self._pool.shutdown(wait=True, cancel_futures=True)
                 self._pool = None
