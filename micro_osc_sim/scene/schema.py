@@ -289,7 +289,9 @@ class SolverCfg(Strict):
     # (docs/benchmarks.md, `micro-osc-sim bench work-precision`): the fastest setting with a
     # wide margin under 1 %. Tighter for studies of single impacts.
     rtol: float = F(3e-2, "-", "relative tolerance (adaptive, reference)", gt=0, lt=1)
-    atol: float = F(1e-12, "m", "absolute position tolerance", gt=0)
+    atol: float = F(1e-12, "m", "absolute position tolerance; keep it well below the sphere's "
+                    "static indentation (about 1e-10 m for a 1 um glass sphere on copper: there "
+                    "1e-12 m floors the error norm, docs/reliability.md)", gt=0)
     dt_fixed: float = F(5e-7, "s", "step of the fixed (paper) method", gt=0, le=1e-3)
     dt_max: float = F(1e-4, "s", "largest step while interacting", gt=0, le=1.0)
     energy_balance: bool = Field(False, description="integrate the power of every term into "

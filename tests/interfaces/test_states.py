@@ -72,7 +72,6 @@ def test_contact_derivatives(g, gdot, reading, law):
 def _squeeze(p, g):
     """c (N s/m) of the bridge at gap g from the lubrication module's own geometry path."""
     from micro_osc_sim.interfaces.lubrication import squeeze_coefficient
-
     from micro_osc_sim.interfaces.meniscus import meniscus_geometry_dh
 
     # r2 at the actual gap, the drainage gap at the asperity tips' plane max(g, 0) + sigma

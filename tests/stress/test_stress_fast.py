@@ -129,8 +129,7 @@ def test_measured_energy_residual_respects_the_bound_and_shrinks_with_rtol():
 
     LOOSE's scene (approach at 0.1 ms, 1 ms of impacts, solver.energy_balance on) at rtol
     1e-1, 1e-2, 1e-3, each run once (no convergence rerun). The residual is a global
-    integration error, O(rtol^(2/3)): 4.6× per decade predicted; measured −0.35, −0.038,
-    −5.7e-3 (9×, 7×). A residual that did not follow the tolerance would break the
+    integration error, O(rtol^(2/3)): 4.6× per decade predicted (measured values below). A residual that did not follow the tolerance would break the
     shrink checks; one larger than the stress tier accepts would break the bound.
     """
     res = {}
@@ -142,8 +141,11 @@ def test_measured_energy_residual_respects_the_bound_and_shrinks_with_rtol():
         assert r["transitions"] >= 2  # the end-effector met the sphere: contact energy flows
         res[rtol] = abs(r["energy_residual"])
         assert res[rtol] <= energy_bound(rtol), (rtol, res[rtol])
-    # The tolerance term of the bound is what admits the loose runs: above the fixed ENERGY_TOL.
-    assert res[1e-1] > ENERGY_TOL and res[1e-2] > ENERGY_TOL
+    # The tolerance term of the bound is what admits the loosest run: above the fixed ENERGY_TOL
+    # (with the squeeze in contact the pinched sphere no longer rings and the residuals are
+    # smaller: −2.2e-2, −6.5e-3, −2.2e-3 at rtol 1e-1, 1e-2, 1e-3; before it −0.35, −0.038,
+    # −5.7e-3).
+    assert res[1e-1] > ENERGY_TOL
     # Shrinks with the tolerance: at least half the rtol^(2/3) rate per decade.
     per_decade = 10.0 ** (2.0 / 3.0) / 2.0
     assert res[1e-2] < res[1e-1] / per_decade and res[1e-3] < res[1e-2] / per_decade, res

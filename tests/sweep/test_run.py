@@ -76,8 +76,11 @@ def test_bad_points_are_recorded_and_the_sweep_goes_on(tmp_path):
         assert "exceeds drive.max_amplitude = 150.0 V" in rows[(200.0, m)]["error"]
 
 
+# 0.1 s per point (88 ms in contact, ~0.1-0.3 s of wall): long enough that the kill below lands
+# mid-sweep now that a worker builds the Model's costly parts once (0.0122 s points finished
+# all six before the poll saw two).
 SPEC_TOML = """scene = "paper_10v"
-duration = 0.0122
+duration = 0.1
 [[axis]]
 key = "drive.amplitude"
 linspace = { start = 2.0, stop = 12.0, num = 6 }
@@ -98,7 +101,7 @@ def test_killed_sweep_resumes_without_recomputing(tmp_path):
         while time.monotonic() < deadline and proc.poll() is None:
             if points.is_dir() and len(list(points.glob("*.json"))) >= 2:
                 break
-            time.sleep(0.05)
+            time.sleep(0.005)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its pool worker
