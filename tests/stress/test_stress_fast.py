@@ -129,8 +129,9 @@ def test_measured_energy_residual_respects_the_bound_and_shrinks_with_rtol():
 
     LOOSE's scene (approach at 0.1 ms, 1 ms of impacts, solver.energy_balance on) at rtol
     1e-1, 1e-2, 1e-3, each run once (no convergence rerun). The residual is a global
-    integration error, O(rtol^(2/3)): 4.6× per decade predicted (measured values below). A residual that did not follow the tolerance would break the
-    shrink checks; one larger than the stress tier accepts would break the bound.
+    integration error, O(rtol^(2/3)): 4.6× per decade predicted (measured values below). A
+    residual that did not follow the tolerance would break the shrink checks; one larger
+    than the stress tier accepts would break the bound.
     """
     res = {}
     for rtol in (1e-1, 1e-2, 1e-3):
