@@ -272,11 +272,10 @@ def interface_force(state, g, gdot, v_imp, p):
     # contact").
     f_lub = dflub = c_lub = 0.0
     if ok and (state == DIVING or p[P_SQUEEZE_CONTACT] > 0.5):
-        touching = state == CONTACT and g < 0.0
-        c_lub, dc_dh, dc_dr2 = squeeze_coefficient_partials(0.0 if touching else g, r2,
-                                                            p[P_MU], r0, p[P_HMIN],
+        g_lub = g if g > 0.0 else 0.0
+        c_lub, dc_dh, dc_dr2 = squeeze_coefficient_partials(g_lub, r2, p[P_MU], r0, p[P_HMIN],
                                                             int(p[P_LUB_LAW]), p[P_ROUGH])
-        if touching:
+        if g <= 0.0:
             dc_dh = 0.0
         f_lub = c_lub * gdot
         dflub = (dc_dh + dc_dr2 * dr2) * gdot

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from micro_osc_sim.interfaces.lubrication import bridge_squeeze
+from micro_osc_sim.interfaces.lubrication import bridge_squeeze, squeeze_coefficient_partials
 from micro_osc_sim.interfaces.meniscus import capillary_force_dh, meniscus_geometry_dh
 from micro_osc_sim.interfaces.states import (
     CONTACT,
@@ -55,8 +55,16 @@ def test_interface_force_uses_the_same_bridge(theta):
         gd = 1e-3
         f_cap, df_cap = capillary_force_dh(g, r0, r1, gam, theta)
         f, dfg, dfgd = interface_force(DIVING, g, gd, 0.0, p)
-        c, dc = bridge_squeeze(g, r0, r1, p[P_THETA], p[P_MU], p[P_HMIN], int(p[P_LUB_LAW]),
-                               p[P_ROUGH])
+        if g > 0.0:
+            c, dc = bridge_squeeze(g, r0, r1, p[P_THETA], p[P_MU], p[P_HMIN],
+                                   int(p[P_LUB_LAW]), p[P_ROUGH])
+        else:
+            # Below g = 0 (a step's overshoot before the DIVING -> CONTACT transition) the film
+            # drains at the asperity tips' plane: c(0 + sigma) with r2 at the actual gap.
+            _, r2, dr2, _ = meniscus_geometry_dh(g, r0, r1, theta)
+            c, _, dc_dr2 = squeeze_coefficient_partials(0.0, r2, p[P_MU], r0, p[P_HMIN],
+                                                        int(p[P_LUB_LAW]), p[P_ROUGH])
+            dc = dc_dr2 * dr2
         assert f == pytest.approx(f_cap + c * gd, rel=1e-9, abs=1e-18)
         assert dfg == pytest.approx(df_cap + dc * gd, rel=1e-7, abs=1e-12)
         assert dfgd == pytest.approx(c, rel=1e-9, abs=1e-18)

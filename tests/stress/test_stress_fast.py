@@ -144,7 +144,7 @@ def test_measured_energy_residual_respects_the_bound_and_shrinks_with_rtol():
         assert res[rtol] <= energy_bound(rtol), (rtol, res[rtol])
     # The tolerance term of the bound is what admits the loosest run: above the fixed ENERGY_TOL
     # (with the squeeze in contact the pinched sphere no longer rings and the residuals are
-    # smaller: −2.2e-2, −6.5e-3, −2.2e-3 at rtol 1e-1, 1e-2, 1e-3; before it −0.35, −0.038,
+    # smaller: −1.8e-2, −5.1e-3, −1.1e-3 at rtol 1e-1, 1e-2, 1e-3; before it −0.35, −0.038,
     # −5.7e-3).
     assert res[1e-1] > ENERGY_TOL
     # Shrinks with the tolerance: at least half the rtol^(2/3) rate per decade.
