@@ -38,7 +38,7 @@ def test_default_integrator_agrees_with_radau(volts, references):
     # pinched, and the release that follows amplifies a 1e-12 m (default atol) error into µs
     # of event time (tests/solver/test_reference.py::test_paper_approach).
     # rtol 1e-10: with the bridge squeeze in CONTACT the sphere leaves the pinch through two
-    # overdamped films (c/m ~ 1e8 1/s), and a 540 µs flight then amplifies its release time
+    # overdamped films (c/m_o ~ 1.5e7 1/s), and a 540 µs flight then amplifies its release time
     # error ~40x; at 1e-9 the re-contact was 0.25 µs off, the release events 1e-8 s.
     sim = _after_approach(volts, ["solver.rtol=1e-10", "solver.atol=1e-17"])
     s = sim.advance(T_APPROACH + WINDOW)
@@ -69,7 +69,7 @@ def test_error_falls_as_tolerance_tightens(volts, references):
     assert all(b < 1.25 * a for a, b in zip(errs, errs[1:], strict=False)), errs
     assert errs[-1] < errs[0] / 10, errs
     # errs[-1]: 3.5e-4 at 5 V and < 2e-4 at 20 V with the squeeze in CONTACT (before it: both
-    # < 2e-4): the pinched phase is now overdamped (two squeeze films, c/m ~ 1e8 1/s), and
+    # < 2e-4): the pinched phase is now overdamped (two squeeze films, c/m_o ~ 1.5e7 1/s), and
     # the release timing carries the error.
     assert errs[0] < 0.05 and errs[-1] < 5e-4
 

@@ -39,8 +39,8 @@ GRID_ERRORS = {
     # old tension-carrying impact damping blew it up; 5e-7 s (both voltages) and 2e-7 s at
     # 150 V still go unstable. (With contact.law = "paper_impact", 1e-7 s at 150 V is
     # still unstable; the grid runs the default law.)
-    # With the bridge squeeze acting in CONTACT too (c(sigma) = 0.136 N s/m while the solids
-    # touch, a damping rate c/m_o ~ 1e8 1/s on the explicit sphere step) 2e-7 s at 5 V and
+    # With the bridge squeeze acting in CONTACT too (c = 0.136-0.147 N s/m while the solids
+    # touch, a damping rate c/m_o ~ 1.5e7 1/s on the explicit sphere step) 2e-7 s at 5 V and
     # 1e-7 s at 150 V blow up as well (measured); 1e-7 s at 5 V and 5e-8 s at 150 V complete.
     **{f"fixed dt={dt} @{v}V": UNSTABLE for dt in (5e-7,) for v in (5, 150)},
     "fixed dt=2e-07 @150V": UNSTABLE,
