@@ -684,7 +684,11 @@ class Simulator:
             self.s_eo = FLYING
         # Stored energy before the settle: its potential jump V_after − V_before is then part
         # of the stored change, balanced by the energy it releases (E_TRANSITION, an output).
-        e_start = self._stored(cst)
+        # Only when the balance is reported (energy_report): two stored-energy evaluations per
+        # segment cost 5–7 % of a contact window otherwise (bench/kernel_window.py, best window
+        # 9.07 / 8.41 / 9.50 -> 8.59 / 7.86 / 8.88 ms at 5 / 10 / 20 V).
+        track = self.integrator.tracks_energy and m.solver.energy_balance
+        e_start = self._stored(cst) if track else 0.0
         if cst[L.K_UNDER] > 0.5:
             self._settle_eo(cst)
         sph = np.array([self.y_o, self.v_o])
@@ -755,7 +759,7 @@ class Simulator:
                                       f"time, e.g. a very small sphere): outside what this "
                                       f"integrator finishes in reasonable time")
         self.t = t_next
-        if self.integrator.tracks_energy:
+        if track:
             self.energy_stored_change += self._stored(cst) - e_start
         return Samples.concat(blocks)
 
