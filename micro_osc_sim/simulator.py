@@ -451,11 +451,6 @@ class Simulator:
                 t_next = bps[0]
             if self.stage.moving(self.t):
                 t_next = min(t_next, self.t + GEOMETRY_REFRESH)
-            if self._sphere_under_beam():
-                # Whether the sphere needs integrating is decided per window (aligned to
-                # multiples of SKIP_WINDOW, so the result does not depend on how advance()
-                # is called).
-                t_next = min(t_next, (math.floor(self.t / SKIP_WINDOW + 1e-9) + 1) * SKIP_WINDOW)
             blocks.append(self._advance_segment(t_next))
             if self.stage.moving(self.t):
                 self._refresh_geometry()
@@ -478,31 +473,53 @@ class Simulator:
         return (float(self.stage.state(self.t)[2][1]), self._kv, self._om_d, self._ph)
 
     def _advance_segment(self, t_next: float) -> Samples:
-        """From self.t to t_next: coupled integration if the sphere interacts, else free flight."""
+        """From self.t towards t_next: coupled integration if the sphere interacts, else free
+        flight; returns at a window end (below) where the decision may change.
+
+        While the sphere is under the beam, whether it needs integrating is decided per window
+        (aligned to multiples of SKIP_WINDOW, so the result does not depend on how advance() is
+        called): a free or hovering segment stops at the window's end; a coupled one goes on
+        through window ends inside the kernel, which hands back at one only if the sphere came
+        to rest there on the substrate (``trbdf2.rests_on_substrate``: the hovering candidate's
+        test) — one kernel call per advance() while it does not (issue 16: each call cost
+        ~0.16 ms of set-up, a window's integration ~0.5 ms).
+        """
         self._seg_t0 = self.t  # the stage's acceleration is constant from here to t_next
         key = self._lag_forcing_now()
         self._lag_jump = key != self._lag_forcing
         self._lag_forcing = key
+        t_win = t_next
+        if self._sphere_under_beam():
+            t_win = min(t_next, tb.next_window_end(self.t, SKIP_WINDOW))
         if self._interacting():
             if self._hovering_candidate():
                 if not self._sphere_under_beam():
                     return self._advance_free(t_next)  # it has settled: nothing touches it
-                free = self._advance_free(t_next, commit=False)
+                free = self._advance_free(t_win, commit=False)
                 if self._hover_ok(free):
-                    return self._advance_free(t_next, samples=free)
-            return self._advance_coupled(t_next)
-        return self._advance_free(t_next)
+                    return self._advance_free(t_win, samples=free)
+            if self._may_skip_rest() and t_win < t_next:
+                return self._advance_coupled(t_next, SKIP_WINDOW)
+            return self._advance_coupled(t_win)
+        return self._advance_free(t_win)
+
+    def _may_skip_rest(self) -> bool:
+        """Whether a resting sphere may be skipped (``_hovering_candidate``): default integrator,
+        skipping on, stage at rest. Only then does a coupled segment run through window ends
+        (the kernel checks for rest at each); otherwise it goes window by window as before."""
+        so = self.model.solver
+        return (so.method == "adaptive" and so.air_force_fraction > 0.0 and so.skip_rest
+                and not self.stage.moving(self.t))
 
     def _sphere_under_beam(self) -> bool:
         return self.model.sphere_present and self.model.under_beam(self.stage.state(self.t)[0])
 
     def _hovering_candidate(self) -> bool:
         """Sphere at rest on the substrate, end-effector flying above it, skipping allowed."""
-        so = self.model.solver
-        if (so.air_force_fraction <= 0.0 or not so.skip_rest or so.method != "adaptive"
-                or self.s_eo != FLYING or self.s_os != CONTACT or self.stage.moving(self.t)):
+        if not self._may_skip_rest():
             return False
-        if abs(self.v_o) < REST_SPEED and abs(self.y_o - self._y_rest) < REST_OFFSET:
+        if tb.rests_on_substrate(self.s_eo, self.s_os, self.y_o, self.v_o, self._y_rest,
+                                 REST_SPEED, REST_OFFSET):
             # Snap the settled sphere onto its rest position (within 10 pm, 1 µm/s of it).
             self.y_o, self.v_o = self._y_rest, 0.0
             return True
@@ -653,6 +670,7 @@ class Simulator:
         # more rejected steps and Newton failures, no fewer attempts on paper_20v.)
         cst[L.K_HMAX] = min(so.dt_max, 2 * math.pi / self._om_d / STEPS_PER_DRIVE_PERIOD)
         cst[L.K_ENERGY] = 1.0 if so.energy_balance else 0.0
+        cst[L.K_YREST], cst[L.K_REST_V], cst[L.K_REST_Y] = self._y_rest, REST_SPEED, REST_OFFSET
         cst[L.K_TREF], cst[L.K_UY0], cst[L.K_VY0], cst[L.K_AY] = (self.t, pos[1], vel[1],
                                                                       acc[1])
         cst[L.K_C] = m.beam.damping_c
@@ -675,10 +693,13 @@ class Simulator:
                               substrate_gap(m.y_s, m.r0, self.y_o), m.p_eo, m.p_os)
         return float(sum(parts))
 
-    def _advance_coupled(self, t_next: float) -> Samples:
-        """Integrate beam + sphere + interfaces from self.t to t_next (the Model's integrator)."""
+    def _advance_coupled(self, t_next: float, window: float = 0.0) -> Samples:
+        """Integrate beam + sphere + interfaces from self.t to t_next (the Model's integrator),
+        or to the first multiple of ``window`` (s, 0 = none) where the sphere rests on the
+        substrate (K_WINDOW)."""
         m = self.model
         cst = self.segment_constants(t_next)
+        cst[L.K_WINDOW] = window
         air = m.air if m.air is not None else NO_AIR
         if cst[L.K_UNDER] < 0.5:
             self.s_eo = FLYING
@@ -745,6 +766,9 @@ class Simulator:
                 blocks.append(self._coupled_samples(res.rows))
             if res.status == L.STATUS_FAIL:
                 raise SimulationError(self.t, self._state_names(), *res.failure)
+            if res.status == L.STATUS_WINDOW:
+                t_next = self.t  # came to rest at a window end: the caller decides on from here
+                break
             if res.status == L.STATUS_DONE and t_stop == t_next:
                 break
             if res.status == L.STATUS_DONE:

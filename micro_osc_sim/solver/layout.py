@@ -42,7 +42,15 @@ K_PDE = 22        # 1: the eo air film is the PDE (default integrator only)
 K_PDE_HMAX = 23   # above this air gap the quasi-static film replaces the PDE (m)
 K_MAXSTEPS = 24   # accepted steps after which a call returns STATUS_FULL (progress check)
 K_ENERGY = 25     # 1: integrate the energy balance (a diagnostic)
-N_CST = 26
+# Rest check at window boundaries (default integrator): every multiple of K_WINDOW s the call
+# returns STATUS_WINDOW if the sphere rests on the substrate (os CONTACT, eo FLYING, |v_o| <
+# K_REST_V, |y_o − K_YREST| < K_REST_Y), where the caller decides whether to skip integrating
+# it; K_WINDOW = 0: no check (the call runs to t_end).
+K_WINDOW = 26     # window length (s), 0 = none
+K_YREST = 27      # resting sphere centre y_o on the substrate (m)
+K_REST_V = 28     # rest speed bound (m/s)
+K_REST_Y = 29     # rest offset bound (m)
+N_CST = 30
 
 # ---- the in/out coupling-force block fb ------------------------------------------------------
 FB_F = 0          # F_b at the current time (N), consistent with the state
@@ -83,7 +91,7 @@ C_BY_STATE = 5    # + 3 s_eo + s_os: accepted steps in each pair of interface st
 N_COUNT = 14
 
 # ---- what a segment call returns -------------------------------------------------------------
-STATUS_DONE, STATUS_FULL, STATUS_FAIL = 0, 1, 2
+STATUS_DONE, STATUS_FULL, STATUS_FAIL, STATUS_WINDOW = 0, 1, 2, 3
 
 
 class Counters:

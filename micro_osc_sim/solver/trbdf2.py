@@ -98,9 +98,13 @@ from micro_osc_sim.solver.layout import (
     K_PDE_HMAX,
     K_PH,
     K_R0,
+    K_REST_V,
+    K_REST_Y,
     K_RTOL,
     K_UNDER,
     K_V,
+    K_WINDOW,
+    K_YREST,
     K_YS,
     PP_HLO,
     PP_LAM,
@@ -110,6 +114,7 @@ from micro_osc_sim.solver.layout import (
     STATUS_DONE,
     STATUS_FAIL,
     STATUS_FULL,
+    STATUS_WINDOW,
 )
 from micro_osc_sim.solver.tableau import C1, C2, D_COEF, E1, E2, E3, GAMMA
 
@@ -394,6 +399,20 @@ def _step_length(h, t, t_end, h_min, event_retry, lad):
     return h, slot
 
 
+@njit(cache=True)
+def next_window_end(t, window):
+    """The first multiple of window (s) after t (s), as ``Simulator.advance`` aligns windows."""
+    return (math.floor(t / window + 1e-9) + 1.0) * window
+
+
+@njit(cache=True)
+def rests_on_substrate(s_eo, s_os, y_o, v_o, y_rest, v_tol, y_tol):
+    """Sphere resting on the substrate under a flying end-effector: os CONTACT, eo FLYING,
+    |v_o| < v_tol (m/s) and |y_o − y_rest| < y_tol (m) (y_rest: the resting centre, m)."""
+    return (s_eo == FLYING and s_os == CONTACT and abs(v_o) < v_tol
+            and abs(y_o - y_rest) < y_tol)
+
+
 @njit(cache=True, inline="always")
 def _grown_step(h, err):
     """Step control after an accepted step of error norm err: 0.9·err^(−1/3), within ×[0.2, 5]."""
@@ -518,6 +537,10 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fb, om_n, b, gam, phic, resc, 
     Air-film PDE (cst[K_PDE] = 1): pde_p is the pressure P = p/p_a on the nodes pde_r (m),
     advanced after every accepted FLYING step from the step's gaps; the force difference
     F_pde − F_qs at the step end is applied, held, over the next step (fb[FB_DFAIR]).
+    Window (cst[K_WINDOW] = W > 0): steps end on every multiple of W, and there the call
+    returns STATUS_WINDOW if the sphere rests on the substrate under a flying end-effector
+    (``rests_on_substrate``) — the caller decides per window whether to skip integrating it,
+    without a call per window while it does not.
     Returns (status, t_reached, n_samples, n_events, k_next).
     """
     n = q.shape[0]
@@ -577,6 +600,8 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fb, om_n, b, gam, phic, resc, 
     have_p0 = False
     a_n = 0.0
     steps_here = 0
+    window = cst[K_WINDOW]
+    t_stop = min(t_end, next_window_end(t, window)) if window > 0.0 else t_end
     while t < t_end:
         if (n_s + cst[K_HMAX] / dt_sample + 2 >= n_samp_cap or n_e >= n_ev_cap - 2
                 or steps_here >= cst[K_MAXSTEPS]):
@@ -586,7 +611,8 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fb, om_n, b, gam, phic, resc, 
             h_io[0] = h
             h_io[1] = 1.0 if event_retry else 0.0
             return STATUS_FULL, t, n_s, n_e, k_next
-        h, slot = _step_length(h, t, t_end, cst[K_HMIN], event_retry, lad)
+        h, slot = _step_length(h, t, t_stop, cst[K_HMIN], event_retry, lad)
+        lands = h == t_stop - t  # this step ends on t_stop (a window end or t_end)
         h1 = GAMMA * h
         h2 = h - h1
         # Start-of-step quantities; sin/cos of the drive phase once per node (t, t + γh, t + h).
@@ -758,7 +784,7 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fb, om_n, b, gam, phic, resc, 
             qd[i] = qd1[i]
         for j in range(3):
             z[j] = z1[j]
-        t = t1
+        t = t_stop if lands else t1
         y_n, v_n = y_1, v_1
         f_n = f_1
         a_n = a_1
@@ -792,6 +818,16 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fb, om_n, b, gam, phic, resc, 
         else:
             h = _grown_step(h, err)
         h = min(h, cst[K_HMAX])
+        if lands and t_stop < t_end:
+            # A window end: hand back if the sphere came to rest there, else on to the next.
+            if rests_on_substrate(s_eo, s_os, y_n, v_n, cst[K_YREST], cst[K_REST_V], cst[K_REST_Y]):
+                sph[0], sph[1] = y_n, v_n
+                ist[0], ist[1], ist[2], ist[3] = s_eo, s_os, vi_eo, vi_os
+                fb[FB_F] = f_n
+                h_io[0] = h
+                h_io[1] = 1.0 if event_retry else 0.0
+                return STATUS_WINDOW, t, n_s, n_e, k_next
+            t_stop = min(t_end, next_window_end(t, window))
     sph[0], sph[1] = y_n, v_n
     ist[0], ist[1], ist[2], ist[3] = s_eo, s_os, vi_eo, vi_os
     fb[FB_F] = f_n
