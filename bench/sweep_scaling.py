@@ -108,15 +108,17 @@ def _proc_cpu(pids: list[int]) -> float:
     return total
 
 
-def _single(n_points: int) -> dict:
-    """The single-run rate: run_point serially in this (warm) process."""
+def _single(n_points: int, salt: float = 0.0) -> dict:
+    """The single-run rate: run_point serially in this (warm) process, on points no earlier
+    batch of this process ran (``salt``): the Model's memoised parts (``solver.model``) are
+    then built as they are in a pool worker, which sees each point once."""
     from micro_osc_sim.sweep.runner import ensure_warm, run_point
 
     t0 = time.perf_counter()
     ensure_warm()
     t_load = time.perf_counter() - t0
     run_point(_points(1, 0.125)[0])  # untimed: the first point's one-off costs
-    pts = _points(n_points, 0.0)
+    pts = _points(n_points, salt)
     t1 = time.perf_counter()
     c1 = time.process_time()
     rows = [run_point(p) for p in pts]
@@ -144,7 +146,8 @@ def _make(backend: str, workers: int, chunk: str):
 
 
 def _executor_run(backend: str, workers: int, n_points: int, chunk: str = "auto") -> dict | None:
-    """Start-up (one warm-up point per worker), then the timed batch on the executor."""
+    """Start-up (one warm-up task per worker, then until every worker has taken one), then
+    the timed batch on the executor."""
     from micro_osc_sim.sweep.runner import run_point
 
     t0 = time.perf_counter()
@@ -152,8 +155,10 @@ def _executor_run(backend: str, workers: int, n_points: int, chunk: str = "auto"
     if ex is None:
         return None
     try:
-        for _ in ex.run(run_point, _points(workers, 0.25)):
+        k = 1 if chunk == "auto" else int(chunk)
+        for _ in ex.run(run_point, _points(workers * k, 0.25)):
             pass
+        _all_started(ex, workers, k)
         pts = _points(n_points, 0.0)  # built (scenes validated) before the clock starts
         pids = ex.worker_pids() if hasattr(ex, "worker_pids") else []
         t1 = time.perf_counter()
@@ -182,6 +187,24 @@ def _executor_run(backend: str, workers: int, n_points: int, chunk: str = "auto"
             "overhead_s_per_point": overhead, **br, **side,
             "other_overhead_s_per_point": overhead - side["pickle_s_per_point"]
             - side["store_s_per_point"]}
+
+
+def _pid_after(seconds: float) -> int:
+    """Sleep, then this worker's PID (to see which workers take tasks)."""
+    time.sleep(seconds)
+    return os.getpid()
+
+
+def _all_started(ex, workers: int, chunk: int, timeout: float = 120.0) -> None:
+    """Wait until every worker has started and taken a task. A process pool starts a worker
+    only when a task finds no idle one, and a worker takes tasks only after its warm-up
+    (~2 s): with chunks of k points the warm-up points above are fewer tasks than workers,
+    and a batch timed before the late worker is up measures one worker (scaling ≈ 1/W)."""
+    seen: set[int] = set()
+    t_end = time.monotonic() + timeout
+    while len(seen) < workers and time.monotonic() < t_end:
+        seen.update(r for _, r, fail in ex.run(_pid_after, [0.05] * (workers * chunk))
+                    if fail is None)
 
 
 def _busy(n: int) -> float:
@@ -226,7 +249,7 @@ def child(n_points: int, workers: list[int], backends: list[str], chunks: list[s
                     runs.append(r)
     # The single rate once more after the executors (the load of the shared cores drifts);
     # the goal is judged against the mean of the two.
-    again = {**_single(n_points), "backend": "single (again)"}
+    again = {**_single(n_points, salt=0.375), "backend": "single (again)"}
     runs.append(again)
     rate1 = 0.5 * (single["points_per_s"] + again["points_per_s"])
     for r in runs:
