@@ -614,25 +614,30 @@ class Simulator:
         """StageState.moving at the sample times ts (s): a read-only constant view at rest."""
         t_stop = self.stage.stop_time()
         if len(ts) == 0 or t_stop <= ts[0]:
-            key = ("moving", len(ts))
-            col = self._const_cache.get(key)
-            if col is None:
-                col = self._const_cache[key] = _constant_rows(np.zeros(1, bool), len(ts))[:, 0]
-            return col
+            return self._cached(("moving", len(ts)),
+                                lambda: _constant_rows(np.zeros(1, bool), len(ts))[:, 0])
         return ts < t_stop
 
     def _constant_columns(self, n: int, values: tuple, states: tuple) -> tuple:
         """Read-only columns n long of the 5 float values, the last 3 as an (n, 3) block, and
         the uint8 states: zero-stride views, cached (a run repeats them every segment)."""
         v = np.array(values)
-        key = (v.tobytes(), states, n)
+
+        def make():
+            block = _constant_rows(v, n)
+            return (*block[:, :5].T, block[:, 5:],
+                    *_constant_rows(np.array(states, np.uint8), n).T)
+
+        return self._cached((v.tobytes(), states, n), make)
+
+    def _cached(self, key, make):
+        """The constant columns cached under ``key`` (made by ``make()`` on a miss); the cache
+        holds at most 64 entries (a run repeats a few block lengths)."""
         cols = self._const_cache.get(key)
         if cols is None:
             if len(self._const_cache) >= 64:
                 self._const_cache.clear()
-            block = _constant_rows(v, n)
-            cols = (*block[:, :5].T, block[:, 5:], *_constant_rows(np.array(states, np.uint8), n).T)
-            self._const_cache[key] = cols
+            cols = self._const_cache[key] = make()
         return cols
 
     # ----------------------------------------------------------------- coupled
@@ -866,6 +871,10 @@ class Simulator:
         """Stage positions (n, 3) at times ts within the current segment (constant ü there)."""
         t0 = self._seg_t0
         pos, vel, acc = self.stage.state(t0)
+        if not self.stage.moving(t0):
+            # At rest: a read-only constant view.
+            return self._cached(("stage", pos.tobytes(), len(ts)),
+                                lambda: _constant_rows(pos.copy(), len(ts)))
         tau = (ts - t0)[:, None]
         return pos[None, :] + vel[None, :] * tau + 0.5 * acc[None, :] * tau * tau
 

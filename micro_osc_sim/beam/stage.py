@@ -108,19 +108,36 @@ class Stage:
     travel_max: tuple[float, float, float]
     _pieces: list[list[Piece]] = field(default_factory=lambda: [[], [], []])
     _rest: list[float] = field(default_factory=list)
+    # From _t_stop on every axis is at rest, at _at_rest (read-only position, velocity and
+    # acceleration arrays): state() is called several times per advance() segment, and a
+    # stage at rest is the common case. Renewed by _changed() whenever the pieces change.
+    _t_stop: float = field(default=-math.inf, compare=False, repr=False)
+    _at_rest: tuple = field(default=(), compare=False, repr=False)
 
     def __post_init__(self):
         self._rest = list(self.position0)
+        self._changed()
+
+    def _changed(self) -> None:
+        self._t_stop = max((ps[-1].t0 + ps[-1].duration for ps in self._pieces if ps),
+                           default=-math.inf)
+        arrays = (np.array(self._rest, dtype=float), np.zeros(3), np.zeros(3))
+        for a in arrays:
+            a.flags.writeable = False
+        self._at_rest = arrays
 
     def reset(self) -> None:
         """Back to the initial position, at rest."""
         self._pieces = [[], [], []]
         self._rest = list(self.position0)
+        self._changed()
 
     def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(position m, velocity m/s, acceleration m/s²) of all three axes at time t."""
-        if not (self._pieces[0] or self._pieces[1] or self._pieces[2]):
-            return np.array(self._rest, dtype=float), np.zeros(3), np.zeros(3)  # at rest
+        """(position m, velocity m/s, acceleration m/s²) of all three axes at time t.
+
+        At rest (t at or after the last piece's end) the arrays are shared and read-only."""
+        if t >= self._t_stop:
+            return self._at_rest  # exactly the targets, no accumulated rounding
         pos, vel, acc = np.empty(3), np.zeros(3), np.zeros(3)
         for k in range(3):
             ps = self._pieces[k]
@@ -135,10 +152,7 @@ class Stage:
 
     def moving(self, t: float) -> bool:
         """True while any axis has a piece running at time t."""
-        for ps in self._pieces:  # a plain loop: called several times per advance() segment
-            if ps and t < ps[-1].t0 + ps[-1].duration:
-                return True
-        return False
+        return t < self._t_stop
 
     def get_state(self) -> tuple:
         """The running pieces and rest positions, a copy (pieces are immutable)."""
@@ -149,15 +163,18 @@ class Stage:
         pieces, rest = state
         self._pieces = [list(ps) for ps in pieces]
         self._rest = list(rest)
+        self._changed()
 
     def moving_axes(self, t: float) -> str:
         """The axes ("x", "y", "z") with a piece running at time t (s), "" at rest."""
+        if t >= self._t_stop:
+            return ""
         return "".join(name for name, ps in zip("xyz", self._pieces, strict=True)
                        if ps and t < ps[-1].t0 + ps[-1].duration)
 
     def stop_time(self) -> float:
         """Time (s) at which the last running piece of any axis ends; −inf when at rest."""
-        return max((ps[-1].t0 + ps[-1].duration for ps in self._pieces if ps), default=-math.inf)
+        return self._t_stop
 
     def command(self, t: float, target: tuple[float, float, float], max_speed: float) -> None:
         """Start a move at time t to ``target`` (m) at ``max_speed`` (m/s, +inf = jump).
@@ -173,6 +190,7 @@ class Stage:
             pieces = plan_axis(t, pos[k], vel[k], target[k], max_speed, self.a_max)
             self._pieces[k] = pieces
             self._rest[k] = pos[k] if not pieces else target[k]
+        self._changed()
 
     def stop(self, t: float) -> None:
         """Brake every moving axis at time t at the acceleration limit a_max, to rest where it
@@ -188,6 +206,7 @@ class Stage:
             p = Piece(t, abs(v) / self.a_max, float(pos[k]), v, -math.copysign(self.a_max, v))
             self._pieces[k] = [p]
             self._rest[k] = p.at(t + p.duration)[0]
+        self._changed()
 
     def check_target(self, target) -> str | None:
         """A message naming the axis, value and limit when ``target`` is outside the travel."""
