@@ -51,7 +51,7 @@ BRIDGE_POINTS = 2  # SciPy settings tried between a working and a failed rtol (_
 METRICS = {"worst": "worst_error", "laser": "error", "y_o": "error_y_o"}
 REF_CACHE_VERSION = 2  # 2: y_o, g_os and the transitions stored beside y_laser
 
-FULL = {"default": [3e-1, 1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7],
+FULL = {"default": [3e-1, 1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9],
         "fixed": [5e-7, 2e-7, 1e-7, 5e-8, 2e-8, 1e-8, 5e-9, 2e-9, 1e-9],
         "scipy": [1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8]}
 QUICK = {"default": [3e-1, 1e-1, 1e-2, 1e-3, 1e-5, 1e-7],
@@ -67,6 +67,18 @@ def _scene(name: str, overrides=()):
     from micro_osc_sim.scene.load import load_scene
 
     return load_scene(name, [f"laser.sample_rate={SAMPLE_RATE}", *overrides])
+
+
+def default_atol(name: str, rtol: float) -> float:
+    """The default integrator's atol (m) at ``rtol``: the scene's atol scaled by rtol over the
+    scene's rtol. The error norm's scale is atol + rtol·L (L = 0.2 µm): with atol held at the
+    scene's 1e-12 m it floors the norm below rtol ≈ 5e-6, and the tighter runs stop converging
+    (paper_5v: a bridge rupture 0.27 µs early at every rtol ≤ 1e-7, the sphere caught again
+    by the end-effector instead of leaving it — with atol scaled the rupture converges to the
+    reference's, 0.4 ns at rtol 1e-10). The SciPy runs scale atol with rtol the same way
+    (``reference_run``'s default)."""
+    so = _scene(name, ()).solver
+    return so.atol * rtol / so.rtol
 
 
 def _prepared(name: str, overrides=()):
@@ -154,7 +166,8 @@ def _timed_run(name: str, method: str, value: float, window: float, ref: dict) -
         trans = accuracy.from_reference(r["events"], STATE_NAMES)
         detail = f"nfev {r['nfev']}, njev {r['njev']}, {len(trans)} transitions"
     else:
-        ov = (["solver.method='adaptive'", f"solver.rtol={value}"] if method == "default" else
+        ov = (["solver.method='adaptive'", f"solver.rtol={value}",
+               f"solver.atol={default_atol(name, value)!r}"] if method == "default" else
               ["solver.method='fixed'", f"solver.dt_fixed={value}"])
         sim = _prepared(name, ov)
         w0, c0 = time.perf_counter(), time.process_time()

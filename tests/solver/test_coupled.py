@@ -7,7 +7,7 @@ import pytest
 
 from micro_osc_sim.analysis.signals import normalised_rms_error
 from micro_osc_sim.errors import SimulationError
-from micro_osc_sim.interfaces.states import CONTACT, P_BAND, P_GENTER, P_HRUPT
+from micro_osc_sim.interfaces.states import CONTACT, P_BAND, P_GENTER, P_HRUPT, STATE_NAMES
 from micro_osc_sim.scene.load import load_scene
 from micro_osc_sim.simulator import Simulator
 
@@ -221,3 +221,33 @@ def test_hovering_end_effector_is_skipped_at_a_small_cost():
     after = a.t > T_APPROACH
     amp = 0.5 * np.ptp(b.y_laser[after])
     assert np.max(np.abs(a.y_laser - b.y_laser)) < 3e-4 * amp
+
+
+def test_pinched_sphere_leaves_both_bridges_as_the_reference_does():
+    """paper_5v's sandwich at 17.2 ms (both interfaces CONTACT → DIVING 1.5 ns apart, then two
+    bridge ruptures 0.32 µs apart): from one state, the default integrator with atol scaled
+    with rtol finds the reference's sequence — the sphere leaves both bridges — and times.
+
+    With the scene's atol (1e-12 m) held while rtol tightens, the error norm is floored and the
+    runs converge to a different branch at every rtol ≤ 1e-7 (the os rupture 0.27 µs early,
+    the sphere then caught again by the end-effector): what the work-precision harness showed
+    before it scaled atol (``bench.work_precision.default_atol``).
+    """
+    from micro_osc_sim.bench.work_precision import default_atol
+
+    t0, t1 = 0.0172, 0.01723
+    sim = Simulator(load_scene("paper_5v", ["solver.rtol=1e-7"]))
+    sim.advance(t0)
+    snap = sim.snapshot()
+    ref = sim.reference(t1, rtol=1e-11)
+    ref_ev = [(t, i, STATE_NAMES[new]) for t, i, _, new in ref["events"]]
+    want = [(i, new) for _, i, new in ref_ev]
+    assert want[-2:] == [("os", "FLYING"), ("eo", "FLYING")], want
+    run = Simulator(load_scene("paper_5v", ["solver.rtol=1e-10",
+                                            f"solver.atol={default_atol('paper_5v', 1e-10)!r}"]))
+    run.restore(snap)
+    got = [(e.t, e.detail["interface"], e.detail["to"]) for e in run.advance(t1).events
+           if e.kind == "interface"]
+    assert [(i, to) for _, i, to in got] == want
+    worst = max(abs(a[0] - b[0]) for a, b in zip(got, ref_ev, strict=True))
+    assert worst < 5e-9, worst  # measured 1.1e-9 s
