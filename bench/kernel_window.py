@@ -11,14 +11,23 @@ Also printed: the steps of the best run, its rejected steps, the steps riding th
 (eo CONTACT, os FLYING: ``Counters.by_state``), the kernel calls, and the wall per step (µs);
 ``--set`` applies scene
 overrides (e.g. ``--set contact.law=paper_impact`` to time another law on the same code).
+
+Side by side: ``--code LABEL=ROOT ...`` runs this script in a fresh interpreter with
+PYTHONPATH = ROOT for every checkout, alternating, ``--rounds`` times (the shared machine's
+load drifts), and writes ``--out`` (JSON: every round, and per checkout and scene the best
+window) — the data of docs/benchmarks.md's goal 3 row.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import subprocess
+import sys
 import time
 from contextlib import contextmanager
+from pathlib import Path
 
 import micro_osc_sim.solver.trbdf2 as tb
 from micro_osc_sim.interfaces.states import CONTACT, FLYING
@@ -47,11 +56,46 @@ def kernel_timer(clock=time.perf_counter):
         tb.coupled_segment = inner
 
 
+def side_by_side(codes: list[str], reps: int, rounds: int, overrides: list[str]) -> dict:
+    """This script in every checkout (LABEL=ROOT), alternating, ``rounds`` times."""
+    trees = dict(c.split("=", 1) for c in codes)
+    res = {"command": " ".join(["bench/kernel_window.py", *sys.argv[1:]]),
+           "checkouts": {k: str(Path(v).resolve()) for k, v in trees.items()},
+           "load_average_start": os.getloadavg()[0], "rounds": [], "best": {}}
+    for _ in range(rounds):
+        for label, root in trees.items():
+            env = {**os.environ, "PYTHONPATH": str(Path(root).resolve())}
+            cmd = [sys.executable, __file__, "--reps", str(reps)]
+            for o in overrides:
+                cmd += ["--set", o]
+            p = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+            r = json.loads(p.stdout.strip().splitlines()[-1])
+            res["rounds"].append({"checkout": label, "result": r})
+            for scene, v in r.items():
+                b = res["best"].setdefault(label, {}).get(scene)
+                if b is None or v["window_wall_ms"] < b["window_wall_ms"]:
+                    res["best"][label][scene] = v
+    res["load_average_end"] = os.getloadavg()[0]
+    return res
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=8)
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--code", nargs="+", metavar="LABEL=ROOT",
+                    help="checkouts to time side by side (default: only this process's code)")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--out", type=Path, default=Path("out/bench/kernel_window.json"))
     args = ap.parse_args()
+    if args.code:
+        res = side_by_side(args.code, args.reps, args.rounds, args.overrides)
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(res, indent=1))
+        for label, scenes in res["best"].items():
+            print(label, {k: v["contact_rtf"] for k, v in scenes.items()})
+        print(f"wrote {args.out}")
+        return 0
     out = {}
     with kernel_timer() as spent:
         for name in ("paper_5v", "paper_10v", "paper_20v"):
@@ -61,16 +105,18 @@ def main() -> int:
                 sim = Simulator(load_scene(name, args.overrides))
                 sim.advance(0.0121)
                 spent[0], spent[1] = 0.0, 0
-                c0, b0 = sim.counters.array.copy(), sim.counters.by_state
+                # by_state: accepted steps per interface-state pair (not in older trees).
+                c0, b0 = sim.counters.array.copy(), getattr(sim.counters, "by_state", None)
                 w0 = time.perf_counter()
                 sim.advance(0.030)
                 w = time.perf_counter() - w0
                 if w < best_w:
                     d = sim.counters.array - c0
                     best_w, steps = w, int(d[C_STEPS])
-                    extra = {"rejected": int(d[C_REJECT]),
-                             "riding_steps": int((sim.counters.by_state - b0)[CONTACT, FLYING]),
-                             "kernel_calls": spent[1]}
+                    extra = {"rejected": int(d[C_REJECT]), "kernel_calls": spent[1]}
+                    if b0 is not None:
+                        extra["riding_steps"] = int((sim.counters.by_state - b0)[CONTACT,
+                                                                                   FLYING])
                 best_k = min(best_k, spent[0])
             out[name] = {"window_wall_ms": round(best_w * 1e3, 3),
                          "kernel_ms": round(best_k * 1e3, 3),

@@ -51,7 +51,8 @@ BRIDGE_POINTS = 2  # SciPy settings tried between a working and a failed rtol (_
 METRICS = {"worst": "worst_error", "laser": "error", "y_o": "error_y_o"}
 REF_CACHE_VERSION = 2  # 2: y_o, g_os and the transitions stored beside y_laser
 
-FULL = {"default": [3e-1, 1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9],
+FULL = {"default": [3e-1, 1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9,
+                    1e-10],
         "fixed": [5e-7, 2e-7, 1e-7, 5e-8, 2e-8, 1e-8, 5e-9, 2e-9, 1e-9],
         "scipy": [1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8]}
 QUICK = {"default": [3e-1, 1e-1, 1e-2, 1e-3, 1e-5, 1e-7],

@@ -602,15 +602,12 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fb, om_n, b, gam, phic, resc, 
     steps_here = 0
     window = cst[K_WINDOW]
     t_stop = min(t_end, next_window_end(t, window)) if window > 0.0 else t_end
+    status = STATUS_DONE
     while t < t_end:
         if (n_s + cst[K_HMAX] / dt_sample + 2 >= n_samp_cap or n_e >= n_ev_cap - 2
                 or steps_here >= cst[K_MAXSTEPS]):
-            sph[0], sph[1] = y_n, v_n
-            ist[0], ist[1], ist[2], ist[3] = s_eo, s_os, vi_eo, vi_os
-            fb[FB_F] = f_n
-            h_io[0] = h
-            h_io[1] = 1.0 if event_retry else 0.0
-            return STATUS_FULL, t, n_s, n_e, k_next
+            status = STATUS_FULL
+            break
         h, slot = _step_length(h, t, t_stop, cst[K_HMIN], event_retry, lad)
         lands = h == t_stop - t  # this step ends on t_stop (a window end or t_end)
         h1 = GAMMA * h
@@ -820,20 +817,18 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fb, om_n, b, gam, phic, resc, 
         h = min(h, cst[K_HMAX])
         if lands and t_stop < t_end:
             # A window end: hand back if the sphere came to rest there, else on to the next.
-            if rests_on_substrate(s_eo, s_os, y_n, v_n, cst[K_YREST], cst[K_REST_V], cst[K_REST_Y]):
-                sph[0], sph[1] = y_n, v_n
-                ist[0], ist[1], ist[2], ist[3] = s_eo, s_os, vi_eo, vi_os
-                fb[FB_F] = f_n
-                h_io[0] = h
-                h_io[1] = 1.0 if event_retry else 0.0
-                return STATUS_WINDOW, t, n_s, n_e, k_next
+            if rests_on_substrate(s_eo, s_os, y_n, v_n, cst[K_YREST], cst[K_REST_V],
+                                  cst[K_REST_Y]):
+                status = STATUS_WINDOW
+                break
             t_stop = min(t_end, next_window_end(t, window))
+    # Hand the state back (a FULL or WINDOW return resumes from it in the next call).
     sph[0], sph[1] = y_n, v_n
     ist[0], ist[1], ist[2], ist[3] = s_eo, s_os, vi_eo, vi_os
     fb[FB_F] = f_n
     h_io[0] = h
     h_io[1] = 1.0 if event_retry else 0.0
-    return STATUS_DONE, t, n_s, n_e, k_next
+    return status, t, n_s, n_e, k_next
 
 
 def new_ladder(n_modes: int) -> tuple:
