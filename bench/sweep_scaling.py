@@ -10,10 +10,12 @@ workers have, ``sweep.executors.BLAS_ENV``) measures, on the points of the volta
 (paper_10v, 0.0141 s each, distinct voltages per batch):
 
 - ``single``: ``run_point`` one point after the other in that process, kernels loaded and one
-  untimed point run first: the single-run rate (points/s);
-- ``pool`` (and ``dask``) with W workers: start the executor and run one warm-up point per
-  worker (``startup_s``: process start, imports, kernel load, first point), then the timed
-  batch: points/s, ``scaling = rate / (W x single rate)``.
+  untimed point run first, on points no earlier batch of the process ran (twice, before and
+  after the executors, on distinct points): the single-run rate (points/s);
+- ``pool`` (and ``dask``) with W workers: start the executor, run one warm-up task per worker,
+  then short tasks until every worker has taken one (``startup_s``: process start, imports,
+  kernel load, first points, ``workers_started``), then the timed batch: points/s,
+  ``scaling = rate / (W x single rate)``.
 
 Per-point accounting (s): ``compute_s_per_point`` = mean time a worker spends on a point
 (its wall_s, model build + run, plus the metrics after it where the tree reports them); the
@@ -158,7 +160,7 @@ def _executor_run(backend: str, workers: int, n_points: int, chunk: str = "auto"
         k = 1 if chunk == "auto" else int(chunk)
         for _ in ex.run(run_point, _points(workers * k, 0.25)):
             pass
-        _all_started(ex, workers, k)
+        started = _all_started(ex, workers, k)
         pts = _points(n_points, 0.0)  # built (scenes validated) before the clock starts
         pids = ex.worker_pids() if hasattr(ex, "worker_pids") else []
         t1 = time.perf_counter()
@@ -173,7 +175,8 @@ def _executor_run(backend: str, workers: int, n_points: int, chunk: str = "auto"
     br = _breakdown(rows)
     side = _side_costs(pts, rows)
     overhead = elapsed * workers / len(rows) - br["compute_s_per_point"]
-    return {"backend": backend, "workers": workers, "chunk": chunk, "points": len(rows),
+    return {"backend": backend, "workers": workers, "workers_started": started,
+            "chunk": chunk, "points": len(rows),
             "ok": sum(r["status"] == "ok" for r in rows), "startup_s": t1 - t0,
             "elapsed_s": elapsed, "points_per_s": len(rows) / elapsed,
             # CPU of the parent and the workers over the batch (Linux; None for Dask).
@@ -195,7 +198,7 @@ def _pid_after(seconds: float) -> int:
     return os.getpid()
 
 
-def _all_started(ex, workers: int, chunk: int, timeout: float = 120.0) -> None:
+def _all_started(ex, workers: int, chunk: int, timeout: float = 120.0) -> int:
     """Wait until every worker has started and taken a task. A process pool starts a worker
     only when a task finds no idle one, and a worker takes tasks only after its warm-up
     (~2 s): with chunks of k points the warm-up points above are fewer tasks than workers,
@@ -205,6 +208,7 @@ def _all_started(ex, workers: int, chunk: int, timeout: float = 120.0) -> None:
     while len(seen) < workers and time.monotonic() < t_end:
         seen.update(r for _, r, fail in ex.run(_pid_after, [0.05] * (workers * chunk))
                     if fail is None)
+    return len(seen)  # reported: below W the batch ran on fewer workers than it says
 
 
 def _busy(n: int) -> float:

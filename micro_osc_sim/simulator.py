@@ -476,13 +476,15 @@ class Simulator:
         """From self.t towards t_next: coupled integration if the sphere interacts, else free
         flight; returns at a window end (below) where the decision may change.
 
-        While the sphere is under the beam, whether it needs integrating is decided per window
-        (aligned to multiples of SKIP_WINDOW, so the result does not depend on how advance() is
-        called): a free or hovering segment stops at the window's end; a coupled one goes on
-        through window ends inside the kernel, which hands back at one only if the sphere came
-        to rest there on the substrate (``trbdf2.rests_on_substrate``: the hovering candidate's
-        test) — one kernel call per advance() while it does not (issue 16: each call cost
-        ~0.16 ms of set-up, a window's integration ~0.5 ms).
+        While the sphere is under the beam, whether it needs integrating is decided at least at
+        every multiple of SKIP_WINDOW (the window ends do not depend on how advance() is called;
+        a call or command boundary inside a window adds a decision there): a free or hovering
+        segment stops at the window's end; a coupled one goes on through window ends inside
+        the kernel, which hands back at one only if the sphere came to rest there on the
+        substrate (``trbdf2.rests_on_substrate``: the hovering candidate's test). While it does
+        not, a segment is one kernel call (plus a call per full sample buffer or lag-settling
+        split) instead of one per window (issue 16: each call cost ~0.16 ms of set-up against
+        ~0.3 ms of integration per window in contact).
         """
         self._seg_t0 = self.t  # the stage's acceleration is constant from here to t_next
         key = self._lag_forcing_now()
@@ -505,8 +507,9 @@ class Simulator:
 
     def _may_skip_rest(self) -> bool:
         """Whether a resting sphere may be skipped (``_hovering_candidate``): default integrator,
-        skipping on, stage at rest. Only then does a coupled segment run through window ends
-        (the kernel checks for rest at each); otherwise it goes window by window as before."""
+        skip_rest on, air_force_fraction > 0, stage at rest. Only then does a coupled segment
+        run through window ends (the kernel checks for rest at each); otherwise (the fixed and
+        reference integrators, a moving stage) it stops at every window end."""
         so = self.model.solver
         return (so.method == "adaptive" and so.air_force_fraction > 0.0 and so.skip_rest
                 and not self.stage.moving(self.t))

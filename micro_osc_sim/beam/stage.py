@@ -173,7 +173,8 @@ class Stage:
                        if ps and t < ps[-1].t0 + ps[-1].duration)
 
     def stop_time(self) -> float:
-        """Time (s) at which the last running piece of any axis ends; −inf when at rest."""
+        """Time (s) at which the last piece of any axis ends (running or finished); −inf when
+        no axis has a piece (none commanded to move since the last reset, jump or restore)."""
         return self._t_stop
 
     def command(self, t: float, target: tuple[float, float, float], max_speed: float) -> None:

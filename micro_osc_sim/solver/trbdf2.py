@@ -401,7 +401,9 @@ def _step_length(h, t, t_end, h_min, event_retry, lad):
 
 @njit(cache=True)
 def next_window_end(t, window):
-    """The first multiple of window (s) after t (s), as ``Simulator.advance`` aligns windows."""
+    """The first multiple of window (s) after t (s), as ``Simulator._advance_segment`` aligns
+    the skip windows; a t within 1e-9 window below a multiple counts as on it (so a t one ulp
+    short of a window end does not make a window of one ulp)."""
     return (math.floor(t / window + 1e-9) + 1.0) * window
 
 
@@ -654,7 +656,8 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fb, om_n, b, gam, phic, resc, 
         if not ok:
             counts[C_FAIL_NEWTON] += 1
             if h <= cst[K_HMIN] * 1.0000001:
-                return STATUS_FAIL, t, n_s, n_e, k_next
+                status = STATUS_FAIL
+                break
             h *= 0.25
             continue
         g_eog = endeffector_gap(y_g, r0, yb_a + ku1 * f_g)
@@ -674,7 +677,8 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fb, om_n, b, gam, phic, resc, 
         if not ok:
             counts[C_FAIL_NEWTON] += 1
             if h <= cst[K_HMIN] * 1.0000001:
-                return STATUS_FAIL, t, n_s, n_e, k_next
+                status = STATUS_FAIL
+                break
             h *= 0.25
             continue
         _combine(qa, qda, za, f_1, qu2, qdu2, zu2, q1, qd1, z1)
@@ -822,7 +826,8 @@ def coupled_segment(t, t_end, q, qd, z, sph, ist, fb, om_n, b, gam, phic, resc, 
                 status = STATUS_WINDOW
                 break
             t_stop = min(t_end, next_window_end(t, window))
-    # Hand the state back (a FULL or WINDOW return resumes from it in the next call).
+    # Hand the state back: a FULL or WINDOW return resumes from it in the next call, a FAIL
+    # reports it (the caller names the interface states at the failure).
     sph[0], sph[1] = y_n, v_n
     ist[0], ist[1], ist[2], ist[3] = s_eo, s_os, vi_eo, vi_os
     fb[FB_F] = f_n

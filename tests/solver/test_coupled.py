@@ -251,3 +251,37 @@ def test_pinched_sphere_leaves_both_bridges_as_the_reference_does():
     assert [(i, to) for _, i, to in got] == want
     worst = max(abs(a[0] - b[0]) for a, b in zip(got, ref_ev, strict=True))
     assert worst < 5e-9, worst  # measured 1.1e-9 s
+
+
+def _skipped_windows(samples):
+    """Start times (ms, rounded) of the 1 ms windows whose samples were not integrated: the
+    free-flight path writes the resting sphere's v_o as an exact 0 (a coupled sample is never
+    exactly 0 on paper_5v after the approach)."""
+    ms = np.floor(samples.t * 1e3 + 1e-6).astype(int)
+    return sorted({int(k) for k in np.unique(ms) if np.all(samples.v_o[ms == k] == 0.0)})
+
+
+def test_window_ends_inside_the_kernel_decide_as_window_by_window():
+    """A coupled segment runs through the skip-window ends inside the kernel, which hands back
+    only where the sphere rests on the substrate. Advancing in one call and window by window
+    (every window end then a call boundary, the pre-issue-16 path) must skip the same windows,
+    take the same steps and give the same transitions."""
+    from micro_osc_sim.samples import Samples
+
+    # 50 ms: after the release at 5 V the sphere rests in some windows (the end-effector
+    # hovering) and is touched again in others (measured: 14 skipped windows after 12 ms).
+    scene = load_scene("paper_5v", ["duration=0.05"])
+    one = Simulator(scene)
+    a = one.run()
+    by_window = Simulator(scene)
+    b = Samples.concat([by_window.advance(k * 1e-3) for k in range(1, 51)])
+    skipped = _skipped_windows(a)
+    assert skipped == _skipped_windows(b)
+    assert len([w for w in skipped if w >= 13]) >= 8  # windows after the release
+    assert one.counters.steps == by_window.counters.steps > 1000
+    ev = [(e.t, e.detail.get("interface"), e.detail.get("to")) for e in a.events
+          if e.kind == "interface"]
+    ev_b = [(e.t, e.detail.get("interface"), e.detail.get("to")) for e in b.events
+            if e.kind == "interface"]
+    assert [x[1:] for x in ev] == [x[1:] for x in ev_b]
+    assert max(abs(x[0] - y[0]) for x, y in zip(ev, ev_b, strict=True)) < 1e-9
