@@ -19,7 +19,8 @@ Every late kernel signature found is then compiled from an empty numba cache on 
 runs ``micro-osc-sim run paper_5v`` of that tree with an empty numba cache (a fresh clone's
 first command: minutes of compile) and keeps what it prints.
 
-Output: OUT/first_run.json (every wall time in s) and OUT/first_run.png (first run against the
+Output: OUT/first_run.json (every wall time in s, and each run's ``minor_faults``: pages the
+timed part touched for the first time) and OUT/first_run.png (first run against the
 median of the later ones, per scene and tree). ``ratio_first_to_later`` is the median over
 the processes of first / median(later runs of that process).
 """
@@ -36,13 +37,15 @@ import tempfile
 import time
 from pathlib import Path
 
+from common import code_trees, save_figure
+
 from micro_osc_sim.bench.machine import machine_info
 
 HERE = Path(__file__).resolve().parent
 
 # The child: the run command's order of work, with numba's dispatcher timed after the load.
 CHILD = r"""
-import json, os, sys, tempfile, time
+import json, os, resource, sys, tempfile, time
 t0 = time.perf_counter()
 import micro_osc_sim  # sets NUMBA_CACHE_DIR before numba is imported
 from micro_osc_sim.warmup import compile_all
@@ -72,6 +75,7 @@ for i in range(n_runs):
     if mode == "recorded":
         from micro_osc_sim.record.recorder import BagRecorder, recording_metadata
         from micro_osc_sim.record.session import scripted_commands, simulate
+        flt = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
         b = time.perf_counter()
         rec = BagRecorder(os.path.join(tmp, f"{i}.mcap"),
                           recording_metadata(scene, "bench first_run", {}), overwrite=True)
@@ -81,11 +85,15 @@ for i in range(n_runs):
         run_s, build_s = res.wall, (c - b) - res.wall
     else:
         sim = Simulator(scene)
+        flt = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
         b = time.perf_counter()
         sim.run()
         c = time.perf_counter()
         run_s, build_s = c - b, b - a
-    runs.append({"run_s": run_s, "build_s": build_s, "late_kernels": list(late),
+    # Minor page faults of the timed part: memory the process touches for the first time.
+    faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - flt
+    runs.append({"run_s": run_s, "build_s": build_s, "minor_faults": faults,
+                 "late_kernels": list(late),
                  "late_kernel_s": sum(k["s"] for k in late)})
 print(json.dumps({"import_s": t_import, "load_s": load_s, "runs": runs}))
 """
@@ -188,9 +196,7 @@ def plot(result: dict, path: Path) -> None:
     ax.set_title("first run vs later runs in a fresh process", fontsize=9)
     ax.legend(fontsize=7, loc="lower right")
     ax.grid(True, axis="x", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def main() -> int:
@@ -209,7 +215,7 @@ def main() -> int:
     ap.add_argument("--reuse", type=Path, default=None,
                     help="a first_run.json whose measurements are kept (only the cold steps run)")
     args = ap.parse_args()
-    trees = roots = dict(c.split("=", 1) for c in args.code)
+    trees = roots = code_trees(args.code)
     result = {"machine": machine_info(), "runs_per_process": args.runs,
               "processes_per_scene": args.processes, "trees": {}, "cold": {}}
     if args.reuse is not None:  # keep the measured trees, redo only the cold steps

@@ -29,6 +29,8 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
+from common import code_trees
+
 import micro_osc_sim.solver.trbdf2 as tb
 from micro_osc_sim.interfaces.states import CONTACT, FLYING
 from micro_osc_sim.scene.load import load_scene
@@ -58,13 +60,13 @@ def kernel_timer(clock=time.perf_counter):
 
 def side_by_side(codes: list[str], reps: int, rounds: int, overrides: list[str]) -> dict:
     """This script in every checkout (LABEL=ROOT), alternating, ``rounds`` times."""
-    trees = dict(c.split("=", 1) for c in codes)
+    trees = code_trees(codes)
     res = {"command": " ".join(["bench/kernel_window.py", *sys.argv[1:]]),
-           "checkouts": {k: str(Path(v).resolve()) for k, v in trees.items()},
+           "checkouts": {k: str(v) for k, v in trees.items()},
            "load_average_start": os.getloadavg()[0], "rounds": [], "best": {}}
     for _ in range(rounds):
         for label, root in trees.items():
-            env = {**os.environ, "PYTHONPATH": str(Path(root).resolve())}
+            env = {**os.environ, "PYTHONPATH": str(root)}
             cmd = [sys.executable, __file__, "--reps", str(reps)]
             for o in overrides:
                 cmd += ["--set", o]

@@ -10,9 +10,10 @@ from the approach at 0.0121 s on, in simulation time: the scene's own 17.9 ms (a
 achieved RTF, best of --repeats after an untimed warm-up run of the scene, beside the bare
 Simulator over the same window) and at
 real_time_factor 1 over --rt s (keeps up? what its diagnostics said). Target: achieved
-RTF ≥ 2 in contact at real_time_factor 0 (``TARGET_RTF``). Writes DIR/node_rtf.json and
-DIR/node_rtf.png. Also per run: simulated s per CPU s of the process (``cpu_rtf``), the figure
-that a shared machine disturbs least. Prints a summary; never asserts on time.
+RTF ≥ 2 in contact at real_time_factor 0 (``TARGET_RTF``). Also: the wall time of one rclpy
+info line (``rclpy_info_line_s``), which the node pays at every pause and resume. Writes
+DIR/node_rtf.json and DIR/node_rtf.png. Also per run: simulated s per CPU s of the process
+(``cpu_rtf``), the figure that a shared machine disturbs least. Prints a summary; never asserts on time.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ import json
 import os
 import time
 from pathlib import Path
+
+from common import save_figure
 
 from micro_osc_sim.bench.machine import machine_info
 from micro_osc_sim.ros.measure import contact_rtf
@@ -88,9 +91,31 @@ def plot(res: dict, path: Path) -> None:
                  f"{res.get('machine', {}).get('nproc', '?')} cores", fontsize=9)
     ax.legend(fontsize=7)
     ax.grid(True, axis="y", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
+
+
+def info_line_cost(n: int = 20) -> float:
+    """Wall time (s) of one rclpy ``get_logger().info`` line of a node (the median of n; the
+    node logs its pause, resume and scripted commands this way). rclpy inspects the caller's
+    frame and source file on every call (ros2/rclpy#775)."""
+    import statistics
+
+    import rclpy
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
+    try:
+        node = rclpy.create_node("log_cost", context=ctx)
+        log = node.get_logger()
+        walls = []
+        for i in range(n):
+            t0 = time.perf_counter()
+            log.info(f"paused at t = {i * 1e-3:g} s: reached pause_at_time (log-cost probe)")
+            walls.append(time.perf_counter() - t0)
+        node.destroy_node()
+    finally:
+        ctx.try_shutdown()
+    return statistics.median(walls)
 
 
 def main() -> int:
@@ -108,6 +133,7 @@ def main() -> int:
     machine["loadavg_end"] = machine_info()["loadavg"]
     res.update({"machine": machine, "target_rtf": TARGET_RTF, "summary": summary(res),
                 "bench_wall_s": time.perf_counter() - w0,
+                "rclpy_info_line_s": info_line_cost(),
                 "definition": "achieved RTF = simulated contact span / wall time from resuming "
                               "the paused node at the approach to its pause at the span's end "
                               "(pause_at_time); cpu_rtf = the same span / this process's CPU "

@@ -26,6 +26,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from common import save_figure  # noqa: E402
 
 import micro_osc_sim.simulator as S  # noqa: E402
 from micro_osc_sim.scene.load import load_scene  # noqa: E402
@@ -87,9 +88,7 @@ def plot(res: dict, path: Path) -> None:
     n_diff = sum(1 for v in res["differs"].values() if v)
     fig.suptitle(f"step bound: {n_diff} finding×voltage intervals differ from N = {ns[0]}",
                  fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def main() -> int:

@@ -49,6 +49,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from common import code_trees, save_figure
+
 HERE = Path(__file__).resolve()
 BLAS_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
@@ -315,9 +317,7 @@ def plot(result: dict, path: Path) -> None:
     ax.set_title("sweep throughput: pool vs single run (same process tree, one run)", fontsize=9)
     ax.legend(fontsize=7, loc="lower right")
     ax.grid(True, axis="x", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def main() -> int:
@@ -339,8 +339,8 @@ def main() -> int:
 
     result = {"machine": machine_info(), "points": args.points, "workers": args.workers,
               "trees": {}}
-    for label, root in (c.split("=", 1) for c in args.code):
-        tree = result["trees"][label] = measure_tree(Path(root).resolve(), args)
+    for label, root in code_trees(args.code).items():
+        tree = result["trees"][label] = measure_tree(root, args)
         if "error" in tree:
             print(f"{label}: error {tree['error'][-500:]}", flush=True)
             continue

@@ -483,24 +483,24 @@ class Simulator:
         the kernel, which hands back at one only if the sphere came to rest there on the
         substrate (``trbdf2.rests_on_substrate``: the hovering candidate's test). While it does
         not, a segment is one kernel call (plus a call per full sample buffer or lag-settling
-        split) instead of one per window (issue 16: each call cost ~0.16 ms of set-up against
-        ~0.3 ms of integration per window in contact).
+        split) instead of one per window (issue 16: each call cost 0.14–0.19 ms of set-up
+        against ~0.3 ms of integration per window in contact, docs/bench16/kernel_window.json).
         """
         self._seg_t0 = self.t  # the stage's acceleration is constant from here to t_next
         key = self._lag_forcing_now()
         self._lag_jump = key != self._lag_forcing
         self._lag_forcing = key
-        t_win = t_next
-        if self._sphere_under_beam():
-            t_win = min(t_next, tb.next_window_end(self.t, SKIP_WINDOW))
-        if self._interacting():
-            if self._hovering_candidate():
-                if not self._sphere_under_beam():
+        under = self._sphere_under_beam()
+        t_win = min(t_next, tb.next_window_end(self.t, SKIP_WINDOW)) if under else t_next
+        if self._interacting(under):
+            may_skip = self._may_skip_rest()
+            if may_skip and self._hovering_candidate():
+                if not under:
                     return self._advance_free(t_next)  # it has settled: nothing touches it
                 free = self._advance_free(t_win, commit=False)
                 if self._hover_ok(free):
                     return self._advance_free(t_win, samples=free)
-            if self._may_skip_rest() and t_win < t_next:
+            if may_skip and t_win < t_next:
                 return self._advance_coupled(t_next, SKIP_WINDOW)
             return self._advance_coupled(t_win)
         return self._advance_free(t_win)
@@ -518,9 +518,8 @@ class Simulator:
         return self.model.sphere_present and self.model.under_beam(self.stage.state(self.t)[0])
 
     def _hovering_candidate(self) -> bool:
-        """Sphere at rest on the substrate, end-effector flying above it, skipping allowed."""
-        if not self._may_skip_rest():
-            return False
+        """Sphere at rest on the substrate, end-effector flying above it (the caller has
+        checked that skipping is allowed, ``_may_skip_rest``)."""
         if tb.rests_on_substrate(self.s_eo, self.s_os, self.y_o, self.v_o, self._y_rest,
                                  REST_SPEED, REST_OFFSET):
             # Snap the settled sphere onto its rest position (within 10 pm, 1 µm/s of it).
@@ -644,12 +643,11 @@ class Simulator:
         return cols
 
     # ----------------------------------------------------------------- coupled
-    def _interacting(self) -> bool:
-        """Whether the sphere must be integrated now (under the beam, or not yet at rest)."""
+    def _interacting(self, under: bool) -> bool:
+        """Whether the sphere must be integrated now (``under`` the beam, or not yet at rest)."""
         if not self.model.sphere_present:
             return False
-        u, _, _ = self.stage.state(self.t)
-        if self.model.under_beam(u) or not self.model.solver.skip_rest:
+        if under or not self.model.solver.skip_rest:
             return True
         at_rest = (self.s_os == CONTACT and abs(self.v_o) < 1e-12
                    and abs(self.y_o - self._y_rest) < 1e-15)

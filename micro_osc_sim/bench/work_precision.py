@@ -76,8 +76,8 @@ def default_atol(name: str, rtol: float) -> float:
     scene's 1e-12 m it floors the norm below rtol ≈ 5e-6, and the tighter runs stop converging
     (paper_5v: a bridge rupture 0.27 µs early at every rtol ≤ 1e-7, the sphere caught again
     by the end-effector instead of leaving it — with atol scaled the rupture converges to the
-    reference's, 0.4 ns at rtol 1e-10). The SciPy runs scale atol with rtol the same way
-    (``reference_run``'s default)."""
+    reference's, 1 ns at rtol 1e-10: bench/atol_floor.py). The SciPy runs scale atol with rtol
+    the same way (``reference_run``'s default)."""
     so = _scene(name, ()).solver
     return so.atol * rtol / so.rtol
 

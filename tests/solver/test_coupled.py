@@ -250,7 +250,7 @@ def test_pinched_sphere_leaves_both_bridges_as_the_reference_does():
            if e.kind == "interface"]
     assert [(i, to) for _, i, to in got] == want
     worst = max(abs(a[0] - b[0]) for a, b in zip(got, ref_ev, strict=True))
-    assert worst < 5e-9, worst  # measured 1.1e-9 s
+    assert worst < 5e-9, worst  # measured 9.7e-10 s (bench/atol_floor.py: the same runs)
 
 
 def _skipped_windows(samples):
