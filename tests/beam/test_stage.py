@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from micro_osc_sim.beam.stage import Stage, plan_axis
@@ -72,11 +72,16 @@ def test_travel_limits_named_in_message():
 @settings(max_examples=200, deadline=None)
 @given(x0=st.floats(-0.01, 0.01), v0=st.floats(-0.05, 0.05), target=st.floats(-0.01, 0.01),
        vmax=st.floats(1e-4, 0.1), amax=st.floats(0.05, 10.0))
+# Found by a fresh clone's random run: a subnormal speed whose stopping distance underflows.
+@example(x0=0.0, v0=5e-324, target=5e-324, vmax=0.0625, amax=0.5)
 def test_any_move_from_any_state_arrives_within_limits(x0, v0, target, vmax, amax):
     pieces = plan_axis(0.0, x0, v0, target, vmax, amax)
     if not pieces:
-        # Already there, or a distance so small (subnormal) that a_max·d underflows.
-        assert abs(x0 - target) < 1e-300 and v0 == 0.0
+        # Already there, or a distance so small (subnormal) that a_max·d underflows, from rest
+        # or from a speed whose stopping distance v0²/(2 a_max) underflows too (no
+        # representable piece could brake it: a piece of |v0|/a_max ≈ 1e-323 s is a time
+        # step of nothing).
+        assert abs(x0 - target) < 1e-300 and v0 * v0 / (2 * amax) == 0.0
         return
     # Continuity of position and velocity between pieces, limits, final rest at target.
     for p, q in zip(pieces, pieces[1:], strict=False):
