@@ -8,6 +8,23 @@ from __future__ import annotations
 from pathlib import Path
 
 
+def add_code_argument(ap, default_root: Path, default_label: str = "this") -> None:
+    """``--code LABEL=ROOT ...`` on an argparse parser (default: ``default_label=default_root``)."""
+    ap.add_argument("--code", nargs="+", default=[f"{default_label}={default_root}"],
+                    type=code_spec, help="LABEL=ROOT code trees (e.g. before=../base after=.)")
+
+
+def code_spec(spec: str) -> str:
+    """An argparse type: ``spec`` if it is LABEL=ROOT with both parts non-empty (else argparse
+    prints the usage and the message and exits 2)."""
+    import argparse
+
+    label, sep, root = spec.partition("=")
+    if not sep or not label or not root:
+        raise argparse.ArgumentTypeError(f"{spec!r}: expected LABEL=ROOT (e.g. before=../base)")
+    return spec
+
+
 def code_trees(specs: list[str]) -> dict[str, Path]:
     """{LABEL: resolved ROOT} from ``--code LABEL=ROOT ...`` (e.g. before=../base after=.).
 

@@ -37,7 +37,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import code_trees, save_figure
+from common import add_code_argument, code_trees, save_figure
 
 from micro_osc_sim.bench.machine import machine_info
 
@@ -201,8 +201,7 @@ def plot(result: dict, path: Path) -> None:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--code", nargs="+", default=[f"this={HERE.parent}"],
-                    help="LABEL=ROOT code trees (e.g. before=../base after=.)")
+    add_code_argument(ap, HERE.parent)
     ap.add_argument("--scenes", nargs="+",
                     default=["paper_5v", "paper_10v", "paper_20v", "free_beam", "release_5v"])
     ap.add_argument("--runs", type=int, default=6, help="runs per process (first + later)")

@@ -29,7 +29,7 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
-from common import code_trees
+from common import code_spec, code_trees
 
 import micro_osc_sim.solver.trbdf2 as tb
 from micro_osc_sim.interfaces.states import CONTACT, FLYING
@@ -85,7 +85,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=8)
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    ap.add_argument("--code", nargs="+", metavar="LABEL=ROOT",
+    ap.add_argument("--code", nargs="+", metavar="LABEL=ROOT", type=code_spec,
                     help="checkouts to time side by side (default: only this process's code)")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--out", type=Path, default=Path("out/bench/kernel_window.json"))

@@ -49,7 +49,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import code_trees, save_figure
+from common import add_code_argument, code_trees, save_figure
 
 HERE = Path(__file__).resolve()
 BLAS_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
@@ -322,8 +322,7 @@ def plot(result: dict, path: Path) -> None:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--code", nargs="+", default=[f"this={HERE.parent.parent}"],
-                    help="LABEL=ROOT code trees (e.g. before=../base after=.)")
+    add_code_argument(ap, HERE.parent.parent)
     ap.add_argument("--points", type=int, default=16, help="timed points per configuration")
     ap.add_argument("--workers", type=int, nargs="+", default=[2])
     ap.add_argument("--backends", nargs="+", default=["pool"], choices=["pool", "dask"])
