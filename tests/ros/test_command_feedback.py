@@ -1,8 +1,9 @@
 """Command feedback, order and timing, and no silent loss: the node in its own process, the
 controller (micro_osc_sim.testing.SimClient) in this one, over DDS.
 
-- three commands published back-to-back take effect in that order (sequence = arrival order,
-  APPLIED in that order, the last drive setting on the latched drive/state);
+- commands published back-to-back on two topics take effect in arrival order (sequence =
+  arrival order, APPLIED in that order, each topic's commands in the order sent, the last drive
+  setting on the latched drive/state);
 - a command stamped t_now + 5 ms takes effect exactly then: APPLIED at that time (ns) and the
   laser changes at that sample (± one sample), in lockstep;
 - a burst of commands sent while paused: every one is accepted and applied after resuming, or
@@ -77,11 +78,18 @@ def test_back_to_back_commands_take_effect_in_order(node_process):
     reason = c.assert_rejected(sent[3], r"target\.y = 0\.5")
     assert "outside the stage travel" in reason
     seqs = [c.verdict(s).sequence for s in sent]
-    assert seqs == sorted(seqs) and len(set(seqs)) == 4
+    assert len(set(seqs)) == 4
+    # Per topic the node keeps the sender's order (DDS orders one publisher's messages on one
+    # topic). Across topics it keeps DDS's arrival order, which need not be the send order
+    # (seen once under load: [1, 2, 4, 3]); docs/ros_node.md "Command timing".
+    assert seqs[0] < seqs[2] and seqs[1] < seqs[3]
     applied = [c.wait_applied(s) for s in sent[:3]]
-    assert [m.sequence for m in c.statuses if m.status == c.CommandStatus.APPLIED] == seqs[:3]
-    times = [m.applied_time for m in applied]
+    assert ([m.sequence for m in c.statuses if m.status == c.CommandStatus.APPLIED]
+            == sorted(seqs[:3]))  # APPLIED in the node's order
+    by_seq = sorted(applied, key=lambda m: m.sequence)
+    times = [m.applied_time for m in by_seq]
     assert times == sorted(times)
+    times = [m.applied_time for m in applied]
     assert c.wait_done(sent[1]).header.stamp == applied[1].header.stamp  # a jump: arrived
     c._wait(lambda: c.drive_state is not None and not c.drive_state.enabled
             and abs(c.drive_state.header.stamp.sec + c.drive_state.header.stamp.nanosec * 1e-9
