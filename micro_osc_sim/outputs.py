@@ -219,7 +219,8 @@ class Health:
     wall: wall time (s) since the start; requested_rtf (0 = as fast as possible) and
     achieved_rtf (None: simulation time / wall); the real-time status level and message
     ("" = a default from the requested factor); paused; outcome: the release outcome now
-    (``micro_osc_sim.outcome``: released / carried / lost / held / none).
+    (``micro_osc_sim.outcome``: released / carried / lost / held / none); steps: a planar
+    scene's steps judged so far ((name, outcome), ...; /diagnostics ``step_<name>``).
     """
 
     counters: dict
@@ -230,6 +231,7 @@ class Health:
     realtime_message: str = ""
     paused: bool = False
     outcome: str = ""
+    steps: tuple = ()
     # The node's command queue: received commands waiting for their time, and commands lost
     # (refused because the queue was full, or reported lost by DDS); None = not a node.
     commands_pending: int | None = None
@@ -267,7 +269,8 @@ def diagnostics_fields(t: float, health: Health, name: str, hardware_id: str, *,
             ("paused", str(bool(health.paused)))]),
         status(solver_level, "solver", solver_message, [
             *((k, str(int(v))) for k, v in c.items()),
-            ("laser_samples", str(int(laser_samples))), ("outcome", health.outcome)]),
+            ("laser_samples", str(int(laser_samples))), ("outcome", health.outcome),
+            *((f"step_{name}", out) for name, out in health.steps)]),
         status(commands_level, "commands", commands_message, [
             ("commands_accepted", str(int(accepted))), ("commands_rejected", str(int(rejected))),
             ("last_rejection", last_rejection),

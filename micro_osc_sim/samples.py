@@ -51,7 +51,8 @@ class SimStatus:
     """The Simulator at simulation time t (s): its integrator counters (a ``solver.layout
     .Counters`` copy, by name), the release outcome (``outcome.classify``), the drive setting
     in force (amplitude V, frequency Hz, phase rad, enabled), the stage position (x, y, z m),
-    whether the stage moves, and when its motion ends (s; <= t at rest)."""
+    whether the stage moves, and when its motion ends (s; <= t at rest); a planar scene's
+    steps judged so far ((name, outcome), ...)."""
 
     t: float
     counters: object
@@ -60,6 +61,8 @@ class SimStatus:
     stage_position: tuple
     stage_moving: bool
     stage_stop_time: float
+    # A planar scene's [[plane.steps]] judged so far: ((name, outcome), ...); () otherwise.
+    steps: tuple = ()
 
 
 @dataclass(frozen=True)

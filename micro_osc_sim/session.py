@@ -319,7 +319,8 @@ class SimSession:
     def health(self) -> Health:
         """Solver counters, wall time since the start, and the pacing (``realtime``)."""
         st = self.sim.status()
-        h = Health(st.counters.as_dict(), time.perf_counter() - self.wall0, outcome=st.outcome)
+        h = Health(st.counters.as_dict(), time.perf_counter() - self.wall0, outcome=st.outcome,
+                   steps=st.steps)
         if self.realtime is not None:
             for k, v in self.realtime().items():
                 setattr(h, k, v)

@@ -164,14 +164,14 @@ def build_planar(scene: Scene, rtol: float | None = None, atol: float | None = N
     fr, ro = scene.plane.friction, scene.plane.rolling
     zeta = scene.plane.tangential_damping
     contacts = [ContactSpec("eo", PUSHER, y_only.pairs[CT_EO].copy(), fr.endeffector,
-                            (e_e, e_o), zeta, ro.endeffector)]
+                            (e_e, e_o), zeta.endeffector, ro.endeffector)]
     if scene.support is not None:
         fingers.append(_support_finger(scene))
         e_f = (scene.support.youngs_modulus, scene.support.poisson_ratio)
         contacts.append(ContactSpec("sf", SUPPORT, support_pair(scene), fr.support, (e_f, e_o),
-                                    zeta, ro.support))
+                                    zeta.support, ro.support))
     contacts.append(ContactSpec("os", None, y_only.pairs[CT_OS].copy(), fr.substrate,
-                                (e_o, e_s), zeta, ro.substrate))
+                                (e_o, e_s), zeta.substrate, ro.substrate))
     s = scene.solver
     om = 2.0 * math.pi * scene.drive.frequency
     model = compile_model(radius=scene.sphere.radius, mass=scene.sphere.mass,

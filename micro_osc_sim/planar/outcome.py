@@ -12,13 +12,18 @@ contact (``outcome.holds``: not FLYING).
   remove  (f):     removed  the pushing finger lets go (eo FLYING)
                    carried  the pushing finger holds it and nothing else does
                    held     the pushing finger still holds it, and so does something else
-  release (i):     the y-only outcome (``outcome.classify`` of eo and os): released / carried /
-                   lost / held
+  release (i):     released the substrate holds it and no finger does
+                   carried  a finger holds it (either: the support finger counts) and the
+                            substrate does not
+                   held     the substrate and a finger hold it
+                   lost     nothing holds it
+                   With no support finger (sf FLYING) this is the y-only outcome
+                   (``outcome.classify`` of eo and os).
 """
 
 from __future__ import annotations
 
-from micro_osc_sim.outcome import classify, holds
+from micro_osc_sim.outcome import holds
 
 STEP_OUTCOMES = {
     "pick": ("picked", "dropped", "lost"),
@@ -47,5 +52,7 @@ def step_outcome(kind: str, s_eo: int, s_sf: int, s_os: int) -> str:
             return "removed"
         return "held" if (holds(s_sf) or holds(s_os)) else "carried"
     if kind == "release":
-        return classify(s_eo, s_os)
+        if holds(s_os):
+            return "held" if fingers else "released"
+        return "carried" if fingers else "lost"
     raise ValueError(f"step kind {kind!r}: must be one of {sorted(STEP_OUTCOMES)}")

@@ -21,7 +21,7 @@ from micro_osc_sim.scene.schema import Scene
 
 def summary(result: PlanarResult) -> dict:
     """The run's summary (SI): scene, simulated and wall time, counters, each step's outcome
-    and states, the events (time s, contact, what, old, new, closing speed m/s)."""
+    and states, the events (``_event``: transitions and the judged steps, in time order)."""
     sim = result.sim
     c = sim.counters
     return {
@@ -32,9 +32,18 @@ def summary(result: PlanarResult) -> dict:
         "outcomes": result.outcomes(),
         "step_table": [{"name": s.name, "kind": s.kind, "t_s": float(s.t),
                         "outcome": s.outcome, "states": s.states} for s in result.steps],
-        "events": [{"t_s": float(e.t), "contact": e.contact, "what": e.what, "old": e.old,
-                    "new": e.new, "v_imp_m_per_s": float(e.v_imp)} for e in sim.events],
+        "events": [_event(e) for e in sim.events],
     }
+
+
+def _event(e) -> dict:
+    """One PlanarEvent as the summary has it: a judged step as {t_s, what "step", step, kind,
+    outcome}; a transition as {t_s, contact, what, old, new, v_imp_m_per_s}."""
+    if e.what == "step":
+        return {"t_s": float(e.t), "what": "step", "step": e.contact, "kind": e.old,
+                "outcome": e.new}
+    return {"t_s": float(e.t), "contact": e.contact, "what": e.what, "old": e.old,
+            "new": e.new, "v_imp_m_per_s": float(e.v_imp)}
 
 
 def plot(result: PlanarResult, path: Path, title: str, force: bool = False) -> None:

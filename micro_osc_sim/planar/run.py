@@ -12,7 +12,7 @@ from micro_osc_sim.interfaces.states import FLYING, STATE_NAMES
 from micro_osc_sim.planar.build import PUSHER, SUPPORT, PlanarSetup, build_planar
 from micro_osc_sim.planar.layout import I_STATE
 from micro_osc_sim.planar.outcome import step_outcome
-from micro_osc_sim.planar.simulate import PlanarSimulator
+from micro_osc_sim.planar.simulate import PlanarEvent, PlanarSimulator
 from micro_osc_sim.scene.schema import Scene
 
 
@@ -93,10 +93,13 @@ def apply_command(sim: PlanarSimulator, c, scene: Scene | None = None) -> None:
 
 
 def judge(sim: PlanarSimulator, name: str, kind: str) -> StepResult:
-    """Judge a step now (``planar.outcome.step_outcome``)."""
+    """Judge a step now (``planar.outcome.step_outcome``); the outcome is also an event of
+    the run (``PlanarEvent`` what "step": contact = the step's name, old = its kind, new = the
+    outcome)."""
     m = sim.model
     st = {n: int(sim.ist[k, I_STATE]) for k, n in enumerate(m.contact_names)}
     out = step_outcome(kind, st.get("eo", FLYING), st.get("sf", FLYING), st.get("os", FLYING))
+    sim.events.append(PlanarEvent(sim.t, name, "step", kind, out))
     return StepResult(name, kind, sim.t, out, {n: STATE_NAMES[s] for n, s in st.items()})
 
 

@@ -155,6 +155,10 @@ class PlanarSim:
         self._k = 0  # samples handed out
         self._n_events = 0
         self._pending_events: list[Event] = []
+        # The scene's [[plane.steps]] not yet judged, in time order, and the judged ones
+        # (planar.run.StepResult): each is judged once every command of its time is applied.
+        self._steps = sorted(self.scene.plane.steps, key=lambda st: st.t)
+        self.judged: list = []
 
     @property
     def t(self) -> float:
@@ -187,7 +191,8 @@ class PlanarSim:
         t = self.t
         pos = tuple(float(v) for v in self.stage.state(t)[0])
         return SimStatus(t, _Counters(self.psim.counters), classify(s_eo, s_os), self.drive,
-                         pos, bool(self.stage.moving(t)), float(self.stage.stop_time()))
+                         pos, bool(self.stage.moving(t)), float(self.stage.stop_time()),
+                         steps=tuple((r.name, r.outcome) for r in self.judged))
 
     def support_status(self) -> tuple:
         """(position (x, y, z) m, moving, stop time s) of the support finger's stage."""
@@ -202,11 +207,14 @@ class PlanarSim:
     def energy_report(self) -> dict:
         return {}
 
-    def judge(self, name: str, kind: str):
-        """A ``planar.run.StepResult`` now."""
+    def _judge_due(self) -> None:
+        """Judge the scene's steps due by now (called where no queue entry is due: every
+        command of their time has been applied, as ``planar.run.run_planar`` orders them)."""
         from micro_osc_sim.planar.run import judge
 
-        return judge(self.psim, name, kind)
+        while self._steps and self._steps[0].t <= self.t:
+            st = self._steps.pop(0)
+            self.judged.append(judge(self.psim, st.name, st.kind))
 
     # ------------------------------------------------------------------ commands
     def validate(self, action) -> None:
@@ -277,10 +285,14 @@ class PlanarSim:
                     self._apply(q.pop().action)
                 if q.entries and q.entries[0].owner and q.entries[0].t <= self.t:
                     break
+                self._judge_due()
                 t_next = min(t_end, q.entries[0].t) if q.entries else t_end
+                if self._steps:
+                    t_next = min(t_next, self._steps[0].t)
                 if t_next > self.t:
                     self.psim.advance(t_next)
                 if self.t >= t_end and not (q.entries and q.entries[0].t <= self.t):
+                    self._judge_due()
                     break
         except ValueError as exc:  # a stage refusal at apply time
             raise SimulationError(str(exc)) from exc
@@ -295,6 +307,9 @@ class PlanarSim:
             if e.what == "interface":
                 evs.append(Event(e.t, "interface", {"interface": e.contact, "from": e.old,
                                                     "to": e.new, "closing_velocity": e.v_imp}))
+            elif e.what == "step":
+                evs.append(Event(e.t, "step", {"step": e.contact, "kind": e.old,
+                                               "outcome": e.new}))
             else:
                 evs.append(Event(e.t, e.what, {"contact": e.contact, "from": e.old,
                                                "to": e.new}))
@@ -536,7 +551,6 @@ def simulate_planar(scene: Scene, sink, duration: float | None = None,
     as without it (the session stops at the grid either way), so the same messages."""
     T = scene.duration if duration is None else float(duration)
     ses = PlanarSession(scene, samples_per_message, object_state_rate, lockstep=True)
-    stops = sorted((s.t, i, s) for i, s in enumerate(scene.plane.steps) if s.t <= T)
     res = PlanarRunResult([], 0.0, ses.sim.psim, setup=ses.sim.setup)
     last = 0
     t0 = time.perf_counter()
@@ -547,22 +561,19 @@ def simulate_planar(scene: Scene, sink, duration: float | None = None,
             last = max(last, t_ns)
             sink.write_message(topic, fields, last)
 
-    for t_stop in [s[0] for s in stops] + [T]:
-        while True:
-            t_to = t_stop if on_chunk is None else min(ses.grid_next(ses.t), t_stop)
-            out = ses.advance_to(t_to)
-            emit(out.messages)
-            res.rejected.extend(out.rejections)
-            if on_chunk is not None:
-                on_chunk(out)
-            if out.exception is not None or ses.t >= t_stop or ses.ended:
-                break
+    while True:  # the PlanarSim judges each step at its time (PlanarSim._judge_due)
+        t_to = T if on_chunk is None else min(ses.grid_next(ses.t), T)
+        out = ses.advance_to(t_to)
+        emit(out.messages)
+        res.rejected.extend(out.rejections)
+        if on_chunk is not None:
+            on_chunk(out)
         if out.exception is not None:
             res.error = out.exception
             break
-        while stops and stops[0][0] <= ses.t:
-            _, _, step = stops.pop(0)
-            res.steps.append(ses.sim.judge(step.name, step.kind))
+        if ses.t >= T or ses.ended:
+            break
+    res.steps = list(ses.sim.judged)
     res.wall = time.perf_counter() - t0
     emit(ses.finish(DIAG_OK))
     res.sim = ses.sim.psim

@@ -592,6 +592,21 @@ class RollingCfg(Strict):
     substrate: float = F(ROLLING_LENGTH, "m", "sphere - substrate", ge=0, le=1e-4)
 
 
+#: Damping ratio ζ_t of a stuck contact's tangential spring (Mindlin's 8 G* a): a numerical
+#: choice more than a measured property (no source gives one for these pairs); the outcomes'
+#: dependence on it is docs/planar.md "Sensitivity" (bench/planar_sensitivity.py).
+TANGENTIAL_DAMPING = 0.3
+
+
+class TangentialDampingCfg(Strict):
+    """Damping ratio of each pair's stuck tangential spring (planar scenes). A single number
+    for ``[plane] tangential_damping`` sets all three."""
+
+    endeffector: float = F(TANGENTIAL_DAMPING, "-", "pushing finger - sphere", ge=0, le=10)
+    support: float = F(TANGENTIAL_DAMPING, "-", "support finger - sphere", ge=0, le=10)
+    substrate: float = F(TANGENTIAL_DAMPING, "-", "sphere - substrate", ge=0, le=10)
+
+
 class StepCfg(Strict):
     """A step of the pick and place whose outcome the run reports, judged at time t."""
 
@@ -610,11 +625,20 @@ class PlaneCfg(Strict):
 
     friction: FrictionCfg = FrictionCfg()
     rolling: RollingCfg = RollingCfg()
-    tangential_damping: float = F(
-        0.3, "-", "damping ratio zeta_t of a stuck contact's tangential spring (Mindlin's "
-        "8 G* a); its effect is docs/planar.md's figure", ge=0, le=10)
+    tangential_damping: TangentialDampingCfg = Field(
+        TangentialDampingCfg(), description="damping ratio zeta_t of each pair's stuck "
+        "tangential spring (Mindlin's 8 G* a), see [plane.tangential_damping]; one number sets "
+        "all three; its effect is docs/planar.md 'Sensitivity'")
     steps: list[StepCfg] = Field(default_factory=list,
                                  description="the steps judged, see [[plane.steps]]")
+    @field_validator("tangential_damping", mode="before")
+    @classmethod
+    def _one_damping_for_all(cls, v):
+        """``tangential_damping = 0.3``: the same ratio for every pair (the earlier form)."""
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            return {"endeffector": v, "support": v, "substrate": v}
+        return v
+
     drive_amplitude: float | None = Field(
         None, ge=0, json_schema_extra={"unit": "V"},
         description="when set, the amplitude of every oscillating phase of the script: the "
