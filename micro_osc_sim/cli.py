@@ -98,16 +98,16 @@ def cmd_run(args) -> int:
 def cmd_pick_and_place(args) -> int:
     from micro_osc_sim.analysis.pick_and_place import report
 
-    for flag, path in (("RESULTS", args.results), ("--convergence", args.convergence)):
-        if path is not None and not path.is_file():
+    conv = list(args.convergence or [])
+    for flag, path in [("RESULTS", args.results)] + [("--convergence", c) for c in conv]:
+        if not path.is_file():
             raise InputError(f"{flag} {path}: no such file (run `micro-osc-sim sweep "
                              "sweeps/pick_and_place.toml --out DIR` first; its table is "
                              "DIR/results.parquet)")
     cmd = " ".join(["micro-osc-sim pick-and-place", str(args.results)]
-                   + ([f"--convergence {args.convergence}"] if args.convergence else [])
-                   + [f"--out {args.out}"])
+                   + [f"--convergence {c}" for c in conv] + [f"--out {args.out}"])
     try:
-        report(args.results, args.out, args.convergence, command=cmd)
+        report(args.results, args.out, conv or None, command=cmd)
     except (KeyError, ValueError) as e:
         raise InputError(f"{args.results}: not a pick-and-place sweep table ({e})") from None
     print(f"wrote {args.out}/pick_and_place.md, .json and .png")
@@ -443,8 +443,9 @@ def build_parser() -> argparse.ArgumentParser:
                        "and place of Fig. 1 against voltage and surface asymmetry, from "
                        "`sweep sweeps/pick_and_place.toml` (docs/pick_and_place.md)")
     p.add_argument("results", type=Path, help="the sweep's results.parquet")
-    p.add_argument("--convergence", type=Path, default=None,
-                   help="results.parquet of `sweep sweeps/pick_and_place_convergence.toml`")
+    p.add_argument("--convergence", type=Path, action="append", default=None,
+                   help="results.parquet of `sweep sweeps/pick_and_place_convergence*.toml` "
+                        "(repeat for several tables; each has the same two solver.rtol)")
     p.add_argument("--out", type=Path, default=Path("docs/pick_and_place"),
                    help="directory for pick_and_place.{md,json,png}")
     p.set_defaults(func=cmd_pick_and_place)

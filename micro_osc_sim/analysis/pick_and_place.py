@@ -3,7 +3,7 @@ and place of Fig. 1 against drive voltage and surface asymmetry, from the table 
 `micro-osc-sim sweep sweeps/pick_and_place.toml` (docs/pick_and_place.md).
 
     micro-osc-sim pick-and-place sweeps/results/pick_and_place/results.parquet \\
-        [--convergence sweeps/results/pick_and_place_convergence/results.parquet] \\
+        [--convergence sweeps/results/pick_and_place_convergence/results.parquet ...] \\
         --out docs/pick_and_place
 
 A cell is one (asymmetry, voltage): an ensemble over the drive phase; a step's success is its
@@ -69,41 +69,64 @@ def cells(results: Path) -> tuple[list[dict], list[tuple[str, str]]]:
     return out, steps
 
 
-def convergence(results: Path) -> dict:
-    """Per step: members whose outcome at the default rtol equals the one at the tight rtol
-    (the same other parameters), and both success intervals, per voltage."""
-    steps = _steps_of(results)
-    rows = _rows(results)
+def _cell_key(r: dict) -> tuple:
+    """(pushing finger's, substrate's contact angle rad, voltage V) of a table row."""
+    return (*(float(r.get(k, 0.0)) for k in ASYM), float(r[VOLT]))
+
+
+def convergence(results: Path | list[Path]) -> dict:
+    """From one or several convergence tables (each with the same two solver.rtol values):
+    per cell (asymmetry, voltage) and step: the members whose outcome at the default rtol
+    equals the one at the tight rtol (every other parameter the same), the phases of those
+    that differ, both success intervals, and whether the cell agrees (every member the same
+    and the intervals overlapping: the brief's test of a default setting)."""
+    tables = [results] if isinstance(results, (str, Path)) else list(results)
+    steps = _steps_of(tables[0])
+    rows = []
+    for tab in tables:
+        if _steps_of(tab) != steps:
+            raise ValueError(f"{tab}: its scene's steps differ from {tables[0]}'s")
+        rows += _rows(tab)
     rtols = sorted({float(r[RTOL]) for r in rows})
     if len(rtols) != 2:
-        raise ValueError(f"{results}: a convergence table has two solver.rtol values, "
-                         f"found {rtols}")
+        raise ValueError(f"{', '.join(map(str, tables))}: convergence tables have two "
+                         f"solver.rtol values in all, found {rtols}")
     tight, default = rtols
     members: dict[tuple, dict] = defaultdict(dict)
     for r in rows:
-        key = (float(r[VOLT]), float(r["drive.phase"]))
-        members[key][float(r[RTOL])] = r
-    by_volt: dict[float, dict] = {}
-    for (volts, _), pair in sorted(members.items()):
+        m = members[(_cell_key(r), float(r["drive.phase"]))]
+        if float(r[RTOL]) in m:
+            raise ValueError(f"the member (θ finger, θ substrate rad, V) = {_cell_key(r)}, "
+                             f"drive.phase = {r['drive.phase']} rad is in the convergence "
+                             f"tables twice at rtol {r[RTOL]}")
+        m[float(r[RTOL])] = r
+    by_cell: dict[tuple, dict] = {}
+    for (cell, phase), pair in sorted(members.items()):
         if len(pair) != 2:
             continue
-        v = by_volt.setdefault(volts, {name: {"same": 0, "n": 0, "k_default": 0, "k_tight": 0}
-                                       for name, _ in steps})
+        v = by_cell.setdefault(cell, {name: {"same": 0, "n": 0, "k_default": 0, "k_tight": 0,
+                                             "differ_phases_rad": []} for name, _ in steps})
         for name, kind in steps:
             a, b = (pair[default].get(step_column(name)), pair[tight].get(step_column(name)))
             st = v[name]
             st["n"] += 1
             st["same"] += int(a == b)
+            if a != b:
+                st["differ_phases_rad"].append(phase)
             st["k_default"] += int(a == SUCCESS[kind])
             st["k_tight"] += int(b == SUCCESS[kind])
-    for v in by_volt.values():
+    out = []
+    for (th_e, th_s, volts), v in sorted(by_cell.items()):
         for st in v.values():
             st["default"] = proportion_ci(st["k_default"], st["n"])
             st["tight"] = proportion_ci(st["k_tight"], st["n"])
             lo_d, hi_d = st["default"]["ci95"]
             lo_t, hi_t = st["tight"]["ci95"]
             st["intervals_overlap"] = bool(lo_d <= hi_t and lo_t <= hi_d)
-    return {"rtol_default": default, "rtol_tight": tight, "by_voltage": by_volt}
+            st["agrees"] = st["same"] == st["n"] and st["intervals_overlap"]
+        out.append({"contact_angles_rad": {"endeffector": th_e, "substrate": th_s},
+                    "voltage_V": volts, "steps": v})
+    return {"rtol_default": default, "rtol_tight": tight, "cells": out}
 
 
 def _p(st: dict) -> str:
@@ -133,11 +156,14 @@ def markdown(cell_list: list[dict], steps, conv: dict | None, command: str) -> s
         lines += ["", f"Convergence: the same members at rtol {conv['rtol_default']:g} (the "
                   f"default) and {conv['rtol_tight']:g}: members with the same outcome, and "
                   "both success intervals:", "",
-                  "| V | step | same outcome | default | tight | intervals overlap |",
-                  "|---|---|---|---|---|---|"]
-        for volts, v in sorted(conv["by_voltage"].items()):
-            for name, st in v.items():
-                lines.append(f"| {volts:g} | {name} | {st['same']}/{st['n']} | "
+                  "| θ finger, θ substrate (rad) | V | step | same outcome | default | tight "
+                  "| intervals overlap |",
+                  "|---|---|---|---|---|---|---|"]
+        for c in conv["cells"]:
+            a = c["contact_angles_rad"]
+            for name, st in c["steps"].items():
+                lines.append(f"| {a['endeffector']:g}, {a['substrate']:g} | "
+                             f"{c['voltage_V']:g} | {name} | {st['same']}/{st['n']} | "
                              f"{_p(st['default'])} | {_p(st['tight'])} | "
                              f"{'yes' if st['intervals_overlap'] else 'NO'} |")
     return "\n".join(lines) + "\n"
@@ -176,7 +202,7 @@ def plot(cell_list: list[dict], steps, path: Path) -> None:
     plt.close(fig)
 
 
-def report(results: Path, out: Path, convergence_results: Path | None = None,
+def report(results: Path, out: Path, convergence_results: Path | list[Path] | None = None,
            command: str = "micro-osc-sim pick-and-place") -> dict:
     """Write OUT/pick_and_place.{json,md,png}; returns the JSON's content."""
     cell_list, steps = cells(results)

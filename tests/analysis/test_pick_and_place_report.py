@@ -1,0 +1,85 @@
+"""`micro-osc-sim pick-and-place`'s numbers from hand-made sweep tables: each cell's success
+counts and Wilson intervals, and the convergence comparison per cell (asymmetry, voltage) and
+member, from one or several tables."""
+
+from __future__ import annotations
+
+import json
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from micro_osc_sim.analysis.ensemble import proportion_ci
+from micro_osc_sim.analysis.pick_and_place import cells, convergence, report
+from micro_osc_sim.cli import main
+
+PHASES = (0.5, 1.5, 2.5, 3.5)
+
+
+def _table(d, rows):
+    d.mkdir(parents=True)
+    (d / "sweep.json").write_text(json.dumps({"spec": {"scene": "pick_5v"}}))
+    cols = {k: [r[k] for r in rows] for k in rows[0]}
+    pq.write_table(pa.table(cols), d / "results.parquet")
+    return d / "results.parquet"
+
+
+def _row(th_s, volts, phase, pick, rtol=1e-6):
+    return {"endeffector.contact_angle": 0.0, "substrate.contact_angle": th_s,
+            "plane.drive_amplitude": volts, "drive.phase": phase, "solver.rtol": rtol,
+            "status": "ok", "step_pick": pick}
+
+
+def test_cells_count_each_outcome_with_its_interval(tmp_path):
+    outs = ["picked", "picked", "dropped", "picked"]
+    t = _table(tmp_path / "s", [_row(0.0, 20.0, p, o) for p, o in zip(PHASES, outs)])
+    (c,), steps = cells(t)
+    assert steps == [("pick", "pick")]
+    st = c["steps"]["pick"]
+    assert st["counts"] == {"picked": 3, "dropped": 1}
+    assert st["ci95"] == proportion_ci(3, 4)["ci95"] and st["mean"] == 0.75
+
+
+def test_convergence_compares_members_per_cell_over_several_tables(tmp_path):
+    # Cell A (20 V, symmetric) agrees; cell B (5 V, substrate 0.5) differs at one phase.
+    a = [_row(0.0, 20.0, p, o, r) for r in (1e-6, 1e-8)
+         for p, o in zip(PHASES, ["picked", "dropped", "picked", "picked"])]
+    b_def = ["picked", "picked", "dropped", "dropped"]
+    b_tight = ["picked", "dropped", "dropped", "dropped"]
+    b = ([_row(0.5, 5.0, p, o, 1e-6) for p, o in zip(PHASES, b_def)]
+         + [_row(0.5, 5.0, p, o, 1e-8) for p, o in zip(PHASES, b_tight)])
+    conv = convergence([_table(tmp_path / "a", a), _table(tmp_path / "b", b)])
+    assert (conv["rtol_default"], conv["rtol_tight"]) == (1e-6, 1e-8)
+    by = {(c["contact_angles_rad"]["substrate"], c["voltage_V"]): c["steps"]["pick"]
+          for c in conv["cells"]}
+    assert by[(0.0, 20.0)]["same"] == 4 and by[(0.0, 20.0)]["agrees"]
+    st = by[(0.5, 5.0)]
+    assert (st["same"], st["n"], st["differ_phases_rad"]) == (3, 4, [1.5])
+    assert (st["k_default"], st["k_tight"]) == (2, 1)
+    assert st["intervals_overlap"] and not st["agrees"]  # one member differs: not converged
+
+
+def test_a_table_with_one_tolerance_is_refused(tmp_path):
+    t = _table(tmp_path / "a", [_row(0.0, 5.0, p, "picked") for p in PHASES])
+    with pytest.raises(ValueError, match="two solver.rtol values"):
+        convergence(t)
+
+
+def test_report_and_command_write_the_tables(tmp_path, capsys):
+    t = _table(tmp_path / "s", [_row(0.0, 5.0, p, "picked") for p in PHASES])
+    c = _table(tmp_path / "c", [_row(0.0, 5.0, p, "picked", r) for r in (1e-6, 1e-8)
+                                for p in PHASES])
+    data = report(t, tmp_path / "out", [c])
+    assert data["convergence"]["cells"][0]["steps"]["pick"]["agrees"]
+    assert main(["pick-and-place", str(t), "--convergence", str(c),
+                 "--out", str(tmp_path / "out2")]) == 0
+    md = (tmp_path / "out2" / "pick_and_place.md").read_text()
+    assert "| 0, 0 | 5 | pick | 4/4 | 1.00 [0.51, 1.00] | 1.00 [0.51, 1.00] | yes |" in md
+    # The same table twice: its members would count twice.
+    assert main(["pick-and-place", str(t), "--convergence", str(c), "--convergence", str(c),
+                 "--out", str(tmp_path / "out3")]) != 0
+    assert "in the convergence tables twice" in capsys.readouterr().err
+    assert main(["pick-and-place", str(tmp_path / "missing.parquet"),
+                 "--out", str(tmp_path / "o3")]) != 0
+    assert "no such file" in capsys.readouterr().err
