@@ -48,6 +48,12 @@ def cmd_modes(args) -> int:
     for i, (w, f, z) in enumerate(zip(rep["omega_rad_s"], rep["frequency_hz"],
                                       rep["damping_ratio"], strict=True)):
         print(f"{i + 1:>3} {w:>15.2f} {f:>12.2f} {z:>8.4f}")
+    for finger, dirs in rep.get("planar", {}).items():
+        for direction, m in dirs.items():
+            what = "vertical" if direction == "y" else "lateral"
+            print(f"planar {finger} finger, {what} ({direction}): " + ", ".join(
+                f"{f:.1f} Hz (zeta {z:.3g})" for f, z in zip(m["frequency_hz"],
+                                                              m["damping_ratio"], strict=True)))
     src = "calibrated" if rep["k_mv_calibrated"] else "given"
     print(f"k_mv = {rep['k_mv']:.6e} N*m/V ({src}); free amplitude at x_c: "
           f"{rep['free_amplitude_m'] * 1e6:.4f} um at {rep['drive_voltage']} V, "

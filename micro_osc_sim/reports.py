@@ -39,4 +39,23 @@ def modes_report(scene: Scene) -> dict:
         "drive_voltage": v,
         "drive_omega": om,
         "contact_point_m": scene.sphere.contact_point,
+        **({"planar": planar_modes(scene)} if scene.plane is not None else {}),
     }
+
+
+def planar_modes(scene: Scene) -> dict:
+    """A planar scene's fingers as the planar model has them (``planar.build``): per finger
+    and bending direction ("y" vertical, "z" lateral: the drive's ``direction`` picks the
+    pushing finger's family) the retained modes' ω (rad/s), f (Hz) and damping ratio
+    ζ_n = C ω_n / 2 (Kelvin-Voigt; a spring tip's own ζ)."""
+    from micro_osc_sim.planar.build import build_planar
+
+    out = {}
+    for f in build_planar(scene).model.fingers:
+        out[f.name] = {}
+        for direction, m in (("y", f.modes_y), ("z", f.modes_z)):
+            out[f.name][direction] = {
+                "omega_rad_s": [float(w) for w in m.omega],
+                "frequency_hz": [float(w / (2 * math.pi)) for w in m.omega],
+                "damping_ratio": [float(m.damping_c * w / 2.0) for w in m.omega]}
+    return out
