@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from micro_osc_sim.commands import drive_off
+from micro_osc_sim.commands import StopSupport, SupportMove, drive_off
 from micro_osc_sim.outputs import (
     ABORTED,
     ACCEPTED,
@@ -43,8 +43,15 @@ from micro_osc_sim.scene.schema import ApproachCommand, DriveCommand, Scene
 from micro_osc_sim.session import MAX_PENDING, CommandResult, SimSession, StepOutput
 from micro_osc_sim.simulator import StopStage
 
-__all__ = ["MIN_CHUNK", "CommandResult", "SimBridge", "StepOutput", "Ticket", "message_field_text",
-           "seconds_to_ns", "drive_command_from_fields", "approach_command_from_fields"]
+__all__ = ["MIN_CHUNK", "STAGES", "SUPPORT", "CommandResult", "SimBridge", "StepOutput", "Ticket",
+           "message_field_text", "seconds_to_ns", "drive_command_from_fields",
+           "approach_command_from_fields", "stage_prefix"]
+
+# The stages the node moves, by the prefix of their topics: "" the pushing finger's
+# (stage/approach, stage/stop, stage/move, stage/state), SUPPORT the support finger's
+# (support/stage/..., planar scenes; a y-only scene rejects its commands).
+SUPPORT = "support/"
+STAGES = ("", SUPPORT)
 
 # Smallest simulation step of one as-fast-as-possible tick (s): below this the per-call
 # overhead of advance() and the executor would dominate.
@@ -77,6 +84,12 @@ def approach_command_from_fields(x: float, y: float, z: float, max_speed: float,
     """The ApproachCommand a StageApproach means (target m, max_speed m/s); not validated."""
     return ApproachCommand.model_construct(x=float(x), y=float(y), z=float(z),
                                            max_speed=float(max_speed), relative=bool(relative))
+
+
+def stage_prefix(topic: str) -> str:
+    """The stage (STAGES) of a stage topic's relative name: 'support/stage/move' -> SUPPORT,
+    'stage/stop' -> ''."""
+    return SUPPORT if topic.startswith(SUPPORT) else ""
 
 
 @dataclass
@@ -268,6 +281,22 @@ class SimBridge(SimSession):
         msgs.extend(self._supersede(t, 0, "the reset service"))
         return msgs
 
-    def stop(self) -> StopStage:
-        """The action a stage/stop message means."""
-        return StopStage()
+    # ------------------------------------------------------------------ the stages (STAGES)
+    def move(self, prefix: str, x: float, y: float, z: float, max_speed: float,
+             relative: bool):
+        """The action a PREFIXstage/approach message or a PREFIXstage/move goal means (target
+        m, max_speed m/s; not validated): an ApproachCommand of the pushing finger's stage
+        (prefix ""), a SupportMove of the support finger's (SUPPORT)."""
+        a = approach_command_from_fields(x, y, z, max_speed, relative)
+        return SupportMove(a) if prefix == SUPPORT else a
+
+    def stop(self, prefix: str = "") -> StopStage | StopSupport:
+        """The action a PREFIXstage/stop message (or a cancelled PREFIXstage/move) means."""
+        return StopSupport() if prefix == SUPPORT else StopStage()
+
+    def stage_position(self, prefix: str = "") -> tuple:
+        """(x, y, z) m of the stage under ``prefix`` now; NaN for the support finger's in a
+        y-only scene (it has none)."""
+        if prefix == SUPPORT:
+            return (math.nan,) * 3
+        return self.sim_status().stage_position

@@ -48,7 +48,6 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Empty
 from std_srvs.srv import SetBool, Trigger
 
-from micro_osc_sim.commands import StopSupport, SupportMove
 from micro_osc_sim.outputs import (
     APPROACH,
     CLOCK,
@@ -72,9 +71,10 @@ from micro_osc_sim.record.msgdefs import TOPICS
 from micro_osc_sim.ros import convert
 from micro_osc_sim.ros.bridge import (
     MIN_CHUNK,
+    STAGES,
     StepOutput,
-    approach_command_from_fields,
     drive_command_from_fields,
+    stage_prefix,
 )
 from micro_osc_sim.ros.dds import gid_hex, origin_text
 from micro_osc_sim.ros.pacing import Pacer
@@ -200,12 +200,13 @@ class SimNode(Node):
         self.create_service(Trigger, "zero_laser", self._srv_zero_laser)
         self.create_service(SetBool, "pause", self._srv_pause)
         self.create_service(Step, "step", self._srv_step)
-        # stage/move: a stage/approach as an action (feedback: position; cancel = stop).
+        # PREFIXstage/move for each stage (bridge.STAGES: stage/move, support/stage/move): a
+        # PREFIXstage/approach as an action (feedback: position; cancel = PREFIXstage/stop).
+        # support/stage/move exists in every scene; a y-only scene rejects its goals as it
+        # rejects the support/stage/* messages ("this scene has no support finger ...").
         self._action_waiters: list[Future] = []
-        self._cancel_stops: dict = {}  # goal id -> the stage/stop ticket its cancel made
-        self._move_server = ActionServer(
-            self, MoveStage, "stage/move", execute_callback=self._move_execute,
-            cancel_callback=self._move_cancel)
+        self._cancel_stops: dict = {}  # goal id -> the stop ticket its cancel made
+        self._move_servers = {prefix: self._move_server(prefix) for prefix in STAGES}
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self._emit([self.bridge.drive_state()])  # latched: the setting in force from the start
@@ -513,73 +514,83 @@ class SimNode(Node):
         self._action_waiters.append(f)
         await f
 
-    def _move_cancel(self, goal) -> CancelResponse:
-        """A cancel of stage/move is a stage/stop received now: it takes effect at the same
-        simulation time as a stage/stop message received at this moment would."""
+    def _move_server(self, prefix: str) -> ActionServer:
+        """The action server of PREFIXstage/move (one implementation for every stage)."""
+        async def execute(goal):
+            return await self._move_execute(prefix, goal)
+
+        return ActionServer(self, MoveStage, f"{prefix}stage/move", execute_callback=execute,
+                            cancel_callback=lambda goal: self._move_cancel(prefix, goal))
+
+    def _receive_stop(self, prefix: str):
+        """A PREFIXstage/stop received now (a goal's cancel); its ticket."""
+        stop, msgs, _ = self.bridge.receive(f"{prefix}stage/stop", 0, self.bridge.stop(prefix))
+        self._emit(msgs)
+        return stop
+
+    def _move_cancel(self, prefix: str, goal) -> CancelResponse:
+        """A cancel of PREFIXstage/move is a PREFIXstage/stop received now: it takes effect at
+        the same simulation time as that stop message received at this moment would."""
         key = bytes(goal.goal_id.uuid)
         if key not in self._cancel_stops:
             self._drain()  # commands received before the cancel go first
-            stop, msgs, _ = self.bridge.receive("stage/stop", 0, self.bridge.stop())
-            self._emit(msgs)
-            self._cancel_stops[key] = stop
+            self._cancel_stops[key] = self._receive_stop(prefix)
         return CancelResponse.ACCEPT
 
-    async def _move_execute(self, goal):
-        """stage/move: the goal goes through the command path like a stage/approach message
-        (sequence, statuses, recording); feedback after every step; succeeds when the stage
-        arrives, aborts if rejected or superseded by another move; a cancel stops the stage
-        (stage/stop) and ends when it is at rest."""
+    async def _move_execute(self, prefix: str, goal):
+        """PREFIXstage/move: the goal goes through the command path like a PREFIXstage/approach
+        message (sequence, statuses, recording); feedback after every step; succeeds when the
+        stage arrives, aborts if rejected or superseded by another move of that stage; a
+        cancel stops the stage (PREFIXstage/stop) and ends when it is at rest."""
         g = goal.request
         b = self.bridge
-        action = approach_command_from_fields(g.target.x, g.target.y, g.target.z, g.max_speed,
-                                              g.relative)
-        ticket, messages, rejected = b.receive("stage/move", 0, action)
+        name = f"{prefix}stage/move"
+        action = b.move(prefix, g.target.x, g.target.y, g.target.z, g.max_speed, g.relative)
+        ticket, messages, rejected = b.receive(name, 0, action)
         self._emit(messages)
         result = MoveStage.Result()
         if rejected is not None:
             self.get_logger().warning(rejected)
             goal.abort()
             result.success, result.message = False, ticket.rejected
-            return self._move_result(result)
-        self.get_logger().info(f"stage/move #{ticket.sequence} accepted: {_what(action)}")
+            return self._move_result(prefix, result)
+        self.get_logger().info(f"{name} #{ticket.sequence} accepted: {_what(action)}")
         stop = None
         key = bytes(goal.goal_id.uuid)
         while True:
             if goal.is_cancel_requested and stop is None:
                 stop = self._cancel_stops.pop(key, None)
                 if stop is None:  # cancelled without the callback (not expected)
-                    stop, msgs, _ = b.receive("stage/stop", 0, b.stop())
-                    self._emit(msgs)
+                    stop = self._receive_stop(prefix)
             if stop is not None and (stop.done_time is not None or stop.rejected is not None
                                      or stop.superseded_by is not None):
                 goal.canceled()
                 result.success, result.message = False, "cancelled: the stage stopped"
-                return self._move_result(result)
+                return self._move_result(prefix, result)
             if ticket.rejected is not None:
                 goal.abort()
                 result.success, result.message = False, ticket.rejected
-                return self._move_result(result)
+                return self._move_result(prefix, result)
             if ticket.done_time is not None:
                 goal.succeed()
                 result.success, result.message = True, "arrived"
-                return self._move_result(result)
+                return self._move_result(prefix, result)
             if ticket.superseded_by is not None and stop is None:
                 goal.abort()
                 result.success = False
                 result.message = (f"superseded by command #{ticket.superseded_by}"
                                   if ticket.superseded_by else "superseded (reset or script)")
-                return self._move_result(result)
+                return self._move_result(prefix, result)
             fb = MoveStage.Feedback()
-            st = b.sim_status()
-            fb.position.x, fb.position.y, fb.position.z = st.stage_position
-            fb.sim_time = st.t
+            fb.position.x, fb.position.y, fb.position.z = b.stage_position(prefix)
+            fb.sim_time = b.t
             goal.publish_feedback(fb)
             await self._next_step()
 
-    def _move_result(self, result):
-        st = self.bridge.sim_status()
-        result.position.x, result.position.y, result.position.z = st.stage_position
-        result.sim_time = st.t
+    def _move_result(self, prefix: str, result):
+        result.position.x, result.position.y, result.position.z = \
+            self.bridge.stage_position(prefix)
+        result.sim_time = self.bridge.t
         return result
 
     def publish_step(self, out: StepOutput) -> None:
@@ -767,17 +778,11 @@ class SimNode(Node):
             action = drive_command_from_fields(msg.amplitude_v, msg.frequency_hz, msg.phase_rad,
                                                msg.enabled, b.sim_status().drive,
                                                getattr(msg, "direction", "y"))
-        elif topic == "stage/approach":
+        elif topic.endswith("stage/approach"):  # either stage's (bridge.STAGES)
             p = msg.target
-            action = approach_command_from_fields(p.x, p.y, p.z, msg.max_speed, msg.relative)
-        elif topic == "support/stage/approach":
-            p = msg.target
-            action = SupportMove(approach_command_from_fields(p.x, p.y, p.z, msg.max_speed,
-                                                              msg.relative))
-        elif topic == "support/stage/stop":
-            action = StopSupport()
-        else:
-            action = b.stop()
+            action = b.move(stage_prefix(topic), p.x, p.y, p.z, msg.max_speed, msg.relative)
+        else:  # stage/stop, support/stage/stop
+            action = b.stop(stage_prefix(topic))
         ticket, messages, rejected = b.receive(topic, stamp, action, origin)
         self._emit(messages)
         if rejected is not None:

@@ -7,13 +7,13 @@ from __future__ import annotations
 from micro_osc_sim.commands import SupportMove
 from micro_osc_sim.outputs import DRIVE_STATE, drive_fields, to_ns
 from micro_osc_sim.planar.session import PlanarSessionMixin
-from micro_osc_sim.ros.bridge import SimBridge
+from micro_osc_sim.ros.bridge import SUPPORT, SimBridge, stage_prefix
 from micro_osc_sim.samples import SimStatus
 from micro_osc_sim.scene.schema import Scene
 
 
 def _is_support(ticket) -> bool:
-    return ticket is not None and ticket.topic.startswith("support/")
+    return ticket is not None and stage_prefix(ticket.topic) == SUPPORT
 
 
 class PlanarBridge(PlanarSessionMixin, SimBridge):
@@ -31,6 +31,11 @@ class PlanarBridge(PlanarSessionMixin, SimBridge):
         a, f, p, on = self.sim.drive
         t = self.sim.t if t is None else t
         return (DRIVE_STATE, drive_fields(t, a, f, p, on, self.sim.direction), to_ns(t))
+
+    def stage_position(self, prefix: str = "") -> tuple:
+        if prefix == SUPPORT:
+            return self.sim.support_status()[0]
+        return SimBridge.stage_position(self, prefix)
 
     def feedback(self, out):
         """SimBridge.feedback, the pushing finger's and the support finger's stage commands
