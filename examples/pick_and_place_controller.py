@@ -8,7 +8,9 @@ has:
 - the commands it sends: ``drive_voltage`` (with ``direction``: "z" left-right for (c) and
   (f), "y" up-down for (g)-(i)), ``stage/approach`` (the pushing finger's stage) and
   ``support/stage/approach`` (the support finger's), each stamped with the simulation time it
-  must take effect at (the scene's times);
+  must take effect at (the scene's times); with ``--support-action`` the support finger's
+  moves are ``support/stage/move`` goals instead (the action: a goal has no stamp, so the
+  controller steps to the move's time and sends it then; the goal's result says it arrived);
 - the statuses of those commands (``command_status``: ACCEPTED, APPLIED at the stamp, DONE
   when a stage has arrived; a rejection ends the run with the node's reason);
 - the stages' states (``stage/state``, ``support/stage/state``: position, ``moving``): a phase
@@ -89,9 +91,11 @@ class ControllerError(RuntimeError):
 
 class PickAndPlaceController:
     """See the module docstring. ``client``: a ``micro_osc_sim.testing.SimClient`` on a
-    paused node of the scene pick_and_place; dt: s of simulation time per step call."""
+    paused node of the scene pick_and_place; dt: s of simulation time per step call;
+    support_action: move the support finger with the ``support/stage/move`` action instead
+    of ``support/stage/approach`` messages."""
 
-    def __init__(self, client, dt: float = 5e-4):
+    def __init__(self, client, dt: float = 5e-4, support_action: bool = False):
         from micro_osc_sim_msgs.msg import StageApproach, StageState
         from std_msgs.msg import Empty
 
@@ -111,6 +115,15 @@ class PickAndPlaceController:
         client._wait(lambda: all(p.get_subscription_count() > 0
                                  for p in client._pubs.values()),
                      "the node's support/stage topics")
+        self.support_move = None  # the support/stage/move action client (support_action)
+        self.results: dict = {}  # id(Sent) of a goal -> its result future
+        if support_action:
+            from micro_osc_sim_msgs.action import MoveStage
+            from rclpy.action import ActionClient
+
+            self.support_move = ActionClient(node, MoveStage, "support/stage/move")
+            client._wait(self.support_move.server_is_ready,
+                         "the node's support/stage/move action")
         # Where each stage will be once its commands so far have taken effect (m).
         self.expected: dict = {}
         self.sent: list = []
@@ -149,9 +162,44 @@ class PickAndPlaceController:
                 base = self.expected[which]
                 xyz = tuple(base[k] if v is None else v for k, v in enumerate(target))
                 self.expected[which] = np.array(xyz)
-            topic = "stage/approach" if which == "pusher" else "support/stage/approach"
-            s = self.c._publish(topic, approach_msg(*xyz, speed, relative), t)
+            if which == "support" and self.support_move is not None:
+                s = self.move_goal(t, xyz, speed, relative)
+            else:
+                topic = "stage/approach" if which == "pusher" else "support/stage/approach"
+                s = self.c._publish(topic, approach_msg(*xyz, speed, relative), t)
         self.sent.append((cmd, s))
+
+    def move_goal(self, t: float, xyz: tuple, speed: float, relative: bool):
+        """The support finger's move as a support/stage/move goal. A goal has no stamp: it
+        takes effect at the start of the next step, so the node is stepped to t (s) first,
+        when the stamped message would take effect. Its statuses come on command_status as a
+        message's do (command_topic support/stage/move, stamp 0: the client matches them and
+        its next step waits for the goal's ACCEPTED); its end is also the goal's result."""
+        from micro_osc_sim_msgs.action import MoveStage
+
+        from micro_osc_sim.testing import Sent
+
+        self.step_to(t)
+        g = MoveStage.Goal(max_speed=float(speed), relative=bool(relative))
+        g.target.x, g.target.y, g.target.z = (float(v) for v in xyz)
+        s = Sent("support/stage/move", 0)
+        self.c._sent.append(s)
+        fut = self.support_move.send_goal_async(g)
+        self.c._wait(fut.done, "the support/stage/move goal response")
+        self.results[id(s)] = fut.result().get_result_async()
+        return s
+
+    def arrived(self, s) -> bool:
+        """The move ``s`` is DONE (its statuses); a goal's result then says it succeeded."""
+        if not self.c.is_done(s):
+            return False
+        res = self.results.get(id(s))
+        if res is not None:
+            self.c._wait(res.done, "the support/stage/move result")
+            r = res.result()
+            if not r.result.success:
+                raise ControllerError(f"support/stage/move: {r.result.message}")
+        return True
 
     def step_to(self, t: float) -> None:
         """Step the paused node until simulation time t (s)."""
@@ -171,7 +219,7 @@ class PickAndPlaceController:
                     reason = next(m.reason for m in s.statuses if m.status == 1)
                     raise ControllerError(f"{cmd}: rejected: {reason}")
             moves = [s for cmd, s in self.sent if cmd[0] in stages]
-            done = all(self.c.is_done(s) for s in moves)
+            done = all(self.arrived(s) for s in moves)
             if done and not any(self.stage(w)[1] for w in stages):
                 return
             if self.c.sim_time >= t_limit - 1e-12:
@@ -227,13 +275,16 @@ def main(argv=None) -> int:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dt", type=float, default=5e-4, help="s of simulation time per step")
+    ap.add_argument("--support-action", action="store_true",
+                    help="move the support finger with the support/stage/move action")
     args = ap.parse_args(argv)
     context = rclpy.Context()
     rclpy.init(context=context)
     ex = SingleThreadedExecutor(context=context)
     client = SimClient(context, ex, name="pick_and_place_controller", lockstep=True)
     try:
-        report = PickAndPlaceController(client, dt=args.dt).run()
+        report = PickAndPlaceController(client, dt=args.dt,
+                                        support_action=args.support_action).run()
     except ControllerError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1

@@ -1,6 +1,7 @@
 """examples/pick_and_place_controller.py against the node (scene pick_and_place) in another
 process, in lockstep: it reports an outcome for every judged step of Fig. 1, and the
-outcomes agree with run_planar on the same scene. Asserts on simulation time only."""
+outcomes agree with run_planar on the same scene; with the support finger moved by
+support/stage/move goals too (slow). Asserts on simulation time only."""
 
 from __future__ import annotations
 
@@ -29,7 +30,12 @@ def _example():
 
 
 @pytest.mark.timeout(600)
-def test_pick_and_place_controller_reports_every_step_as_run_planar(sim_domain, tmp_path):
+@pytest.mark.parametrize("support_action", [
+    pytest.param(False, id="support_topic"),
+    # The support finger's moves as support/stage/move goals (the same outcomes).
+    pytest.param(True, marks=pytest.mark.slow, id="support_action")])
+def test_pick_and_place_controller_reports_every_step_as_run_planar(sim_domain, tmp_path,
+                                                                     support_action):
     from rclpy.executors import SingleThreadedExecutor
 
     from micro_osc_sim.planar.run import run_planar
@@ -49,7 +55,7 @@ def test_pick_and_place_controller_reports_every_step_as_run_planar(sim_domain, 
     client = None
     try:
         client = SimClient(context, ex, name="pick_and_place_controller", lockstep=True)
-        out = pc.PickAndPlaceController(client).run()
+        out = pc.PickAndPlaceController(client, support_action=support_action).run()
     finally:
         if client is not None:
             client.close()
@@ -64,6 +70,7 @@ def test_pick_and_place_controller_reports_every_step_as_run_planar(sim_domain, 
         text = log.read()
         log.close()
     assert "scene pick_and_place" in text
+    assert ("support/stage/move #" in text) == support_action  # the node logs each goal
     assert [s["name"] for s in out["steps"]] == ["pick", "place", "remove", "release"], out
     for s, (_, _, t) in zip(out["steps"], pc.STEPS, strict=True):
         assert s["t_s"] == pytest.approx(t, abs=1e-9), s
