@@ -11,6 +11,7 @@ that fails exits 4 and says what is on disk.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import re
@@ -24,7 +25,7 @@ import numpy as np
 
 from micro_osc_sim import limits
 from micro_osc_sim.errors import InputError, escaped
-from micro_osc_sim.files import publish, refuse, savefig, temp_beside
+from micro_osc_sim.files import publish, refuse, savefig, temp_beside, write_bytes_new
 from micro_osc_sim.outputs import OBJECT_STATE_RATE, SAMPLES_PER_MESSAGE, advance_step
 from micro_osc_sim.scene.load import load_scene
 
@@ -194,6 +195,17 @@ def _recording_line(record: bool, sink: float, wall: float, t_open: float,
             f"{t_close:.3f} s close")
 
 
+def stepping_metadata(scene, duration: float, samples_per_message: int,
+                      object_state_rate: float) -> dict:
+    """The metadata keys of a ``run`` bag that say how it was stepped (resim steps alike;
+    docs/recording.md "Metadata"): duration, samples per laser message, object-state rate,
+    the advance grid (step s, whole ns) and the scene's script on the command topics."""
+    return {"duration_s": repr(float(duration)), "samples_per_message": samples_per_message,
+            "object_state_rate_hz": repr(float(object_state_rate)),
+            "advance_step_s": repr(advance_step(scene.laser.sample_rate, object_state_rate)),
+            "advance_grid": "ns", "scripted_commands": "on_topics"}
+
+
 def run_scene(source: str, overrides: list[str], duration: float | None = None,
               out: Path | None = None, rerun: str = "off", flush_interval: float = 1.0,
               flush_clock: str = "wall", samples_per_message: int = SAMPLES_PER_MESSAGE,
@@ -231,8 +243,6 @@ def run_scene(source: str, overrides: list[str], duration: float | None = None,
     T = limits.check_duration("duration (scene)" if duration is None else "--duration",
                               scene.duration if duration is None else duration, fs)
     if scene.plane is not None:  # the pick and place of Fig. 1: the planar model
-        from micro_osc_sim.planar.report import run_planar_cli
-
         if record and out is None:
             out = default_bag_path(scene.name).with_suffix(".json")
         return run_planar_cli(scene, T, out, force, record, rerun=str(rerun))
@@ -286,10 +296,7 @@ def run_scene(source: str, overrides: list[str], duration: float | None = None,
     # Kernels load from the on-disk cache (or compile, the first time): timed on their own.
     t_compile = compile_all(verbose=False)
     md = recording_metadata(scene, "micro-osc-sim run", {
-        "duration_s": repr(T), "samples_per_message": samples_per_message,
-        "object_state_rate_hz": repr(float(object_state_rate)),
-        "advance_step_s": repr(advance_step(scene.laser.sample_rate, object_state_rate)),
-        "advance_grid": "ns", "scripted_commands": "on_topics",
+        **stepping_metadata(scene, T, samples_per_message, object_state_rate),
         "flush_interval_s": repr(float(flush_interval)), "flush_clock": flush_clock})
 
     def on_flush(n, t_ns):
@@ -309,22 +316,8 @@ def run_scene(source: str, overrides: list[str], duration: float | None = None,
                            on_flush=on_flush, topics=RUN_TOPICS, overwrite=force)
                if record else NullRecorder())
         t_open = time.perf_counter() - w_open
-        rr_log = None
-        rr_target = rr_arg
-        if rr_mode == "save":  # the .rrd goes to a fresh name, renamed when it is complete
-            try:
-                fd, rr_tmp = temp_beside(Path(rr_arg), "partial")
-                os.close(fd)
-                rr_target = str(rr_tmp)
-            except OSError as e:
-                rr_target = None
-                print(f"warning: rerun {rerun}: cannot write beside {rr_arg}: "
-                      f"{e.strerror or e}; running without rerun", file=sys.stderr)
-        if rr_mode != "off" and rr_target is not None:
-            try:
-                rr_log = RerunLogger(rr_mode, rr_target, scene)
-            except Exception as e:  # noqa: BLE001 - a viewer problem must not stop the run
-                print(f"warning: rerun {rerun}: {e}; running without rerun", file=sys.stderr)
+        rr_log, rr_tmp = (_open_rerun(RerunLogger, scene, rr_mode, rr_arg, rerun)
+                          if rr_mode != "off" else (None, None))
         bar = _Progress(T, progress)
 
         def on_chunk(out, wall):
@@ -346,14 +339,7 @@ def run_scene(source: str, overrides: list[str], duration: float | None = None,
             w_close = time.perf_counter()
             rec.close()
             t_close = time.perf_counter() - w_close
-            if rr_log is not None:
-                rr_log.close()
-                if rr_tmp is not None:
-                    try:
-                        publish(rr_tmp, Path(rr_arg), force)
-                    except InputError as e:
-                        print(f"warning: rerun: {e} (the recording is at {rr_tmp})",
-                              file=sys.stderr)
+            _close_rerun(rr_log, rr_tmp, rr_arg, force)
         if res is None:
             print(f"interrupted; wrote {rec.on_disk()}", file=sys.stderr)
             return 130
@@ -418,3 +404,144 @@ def run_scene(source: str, overrides: list[str], duration: float | None = None,
         print(f"error: {rec.error}; on disk: {rec.on_disk()}", file=sys.stderr)
         return RECORDING_FAILED
     return 130 if interrupted else 0
+
+
+# ---------------------------------------------------------------------- planar scenes
+def run_planar_cli(scene, duration: float, out: Path | None, force: bool,
+                   record: bool, rerun: str = "off") -> int:
+    """``run`` of a planar scene (the pick and place of Fig. 1; docs/planar.md): run it for
+    ``duration`` s through the command path the node uses for the same scene
+    (``planar.session.simulate_planar``), print its steps' outcomes, write OUT (.json, the
+    summary; the caller names it), its .png (``planar.report``) and .mcap (the node's topics:
+    laser, object/state with the planar fields, stage/state and support/stage/state, the
+    commands, /diagnostics); rerun: off | save:PATH.rrd | spawn | connect[:ADDR] (the y-only
+    run's rule: a save file is refused if it exists unless ``force``, is written to a
+    temporary name and renamed when complete); the exit code (0; 3 when the simulation
+    failed)."""
+    from micro_osc_sim.errors import SimulationError
+    from micro_osc_sim.planar.report import plot, summary
+    from micro_osc_sim.planar.run import format_steps, run_planar
+    from micro_osc_sim.record.rerun_log import PlanarRerunLogger, parse_mode
+
+    try:
+        rr_mode, rr_arg = parse_mode(str(rerun))
+    except ValueError as e:
+        raise InputError(str(e)) from None
+
+    if record:
+        out = Path(out)
+        png = out.with_suffix(".png")
+        if png == out:
+            raise InputError(f"--out {out}: the summary and its PNG would have the same name; "
+                             f"give the summary the suffix .json")
+        if not force:
+            refuse(out, "--force", "--out")
+            refuse(png, "--force", "--out's PNG")
+    if duration != scene.duration:
+        scene = scene.model_copy(update={"duration": duration})
+    bag = None
+    if record:
+        bag = out.with_suffix(".mcap")
+        if not force:
+            refuse(bag, "--force", "--out's bag")
+    if rr_mode == "save":
+        rr_path = Path(rr_arg)
+        from micro_osc_sim.record.recorder import partial_path
+
+        if record and rr_path in (out, png, bag, partial_path(bag)):
+            raise InputError(f"--rerun save:{rr_arg}: the same file as the summary, its PNG "
+                             f"or its bag")
+        if rr_path.is_dir() and not rr_path.is_symlink():
+            raise InputError(f"--rerun save:{rr_arg}: is a directory; give a file (.rrd)")
+        if not force:
+            refuse(rr_path, "--force", "--rerun save:")
+    rr_log, rr_tmp = (_open_rerun(PlanarRerunLogger, scene, rr_mode, rr_arg, rerun)
+                      if rr_mode != "off" else (None, None))
+    on_chunk = None if rr_log is None else (lambda o: rr_log.log_chunk(o.samples, None))
+    try:
+        if record:
+            result = _recorded_run(scene, bag, force, on_chunk)
+        elif rr_log is not None:  # the command path, the messages dropped
+            result = _recorded_run(scene, None, force, on_chunk)
+        else:
+            result = run_planar(scene)
+    except SimulationError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 3
+    finally:
+        _close_rerun(rr_log, rr_tmp, rr_arg, force)
+    print(f"scene           {escaped(scene.name)} (planar, docs/planar.md)")
+    print(format_steps(result))
+    rr_line = (f"rerun           {rr_arg} ({rr_log.frames} frames of the plane)"
+               if rr_log is not None and rr_mode == "save" else None)
+    if not record:
+        print("wrote           nothing (--no-record)")
+        if rr_line:
+            print(rr_line)
+        return 0
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_bytes_new(out, json.dumps(summary(result), indent=1).encode(), force)
+    plot(result, png, escaped(scene.name), force)
+    print(f"wrote           {out}, {png} and {bag}")
+    if rr_line:
+        print(rr_line)
+    return 0
+
+
+def _open_rerun(logger_cls, scene, mode: str, arg: str | None, text: str):
+    """(``logger_cls(mode, target, scene)`` or None, the temporary .rrd or None): a save file
+    goes to a fresh name beside ``arg`` (renamed by ``_close_rerun`` when it is complete); a
+    viewer problem is a warning and the run goes on without rerun."""
+    target, tmp = arg, None
+    if mode == "save":
+        try:
+            fd, tmp = temp_beside(Path(arg), "partial")
+            os.close(fd)
+            target = str(tmp)
+        except OSError as e:
+            print(f"warning: rerun {text}: cannot write beside {arg}: {e.strerror or e}; "
+                  f"running without rerun", file=sys.stderr)
+            return None, None
+    try:
+        return logger_cls(mode, target, scene), tmp
+    except Exception as e:  # noqa: BLE001 - a viewer problem must not stop the run
+        print(f"warning: rerun {text}: {e}; running without rerun", file=sys.stderr)
+        if tmp is not None and os.path.lexists(tmp):
+            os.unlink(tmp)
+        return None, None
+
+
+def _close_rerun(rr_log, tmp: Path | None, arg: str | None, force: bool) -> None:
+    """Finish the stream; a save file renamed from its temporary name to ``arg``."""
+    if rr_log is None:
+        return
+    rr_log.close()
+    if tmp is not None:
+        try:
+            publish(tmp, Path(arg), force)
+        except InputError as e:
+            print(f"warning: rerun: {e} (the recording is at {tmp})", file=sys.stderr)
+
+
+def _recorded_run(scene, bag: Path | None, force: bool, on_chunk=None):
+    """The planar run through the command path, recorded to ``bag`` (MCAP; None: the messages
+    dropped); its ``planar.run.PlanarResult``. on_chunk: ``simulate_planar``'s (rerun)."""
+    from micro_osc_sim.planar.session import simulate_planar
+    from micro_osc_sim.record.msgdefs import PLANAR_RUN_TOPICS
+    from micro_osc_sim.record.recorder import BagRecorder, NullRecorder, recording_metadata
+
+    if bag is None:
+        rec = NullRecorder()
+    else:
+        md = recording_metadata(scene, "micro-osc-sim run", {
+            **stepping_metadata(scene, scene.duration, SAMPLES_PER_MESSAGE, OBJECT_STATE_RATE),
+            "planar": "true"})
+        bag.parent.mkdir(parents=True, exist_ok=True)
+        rec = BagRecorder(bag, md, topics=PLANAR_RUN_TOPICS, overwrite=force)
+    try:
+        res = simulate_planar(scene, rec, on_chunk=on_chunk)
+    finally:
+        rec.close()
+    if res.error is not None:
+        raise res.error
+    return res.planar_result()

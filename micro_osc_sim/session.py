@@ -1,9 +1,10 @@
 """A Simulator with its command path and its outputs: what run, resim, sweeps and the node share.
 
 ``SimSession`` owns the Simulator and an ``outputs.Outputs`` (the one conversion to topics),
-and returns every message as ``(bag topic, fields, log time ns)``; ``simulate`` is its loop for
-a whole recorded run (``run``, ``resim``, recorded sweeps), ``run_samples`` the Simulator's own
-loop without messages (plain sweep points):
+and returns every message as ``(bag topic, fields, log time ns)``; ``simulate_session`` is the
+loop of a whole recorded run on a session, y-only or planar (``run``, ``resim``, recorded
+sweeps; ``simulate`` builds the y-only session for it, ``planar.session.simulate_planar`` the
+planar one), ``run_samples`` the Simulator's own loop without messages (plain sweep points):
 
 - The scene's scripted drive/approach commands are taken out of the Simulator's scene and go
   through the command path at their times (snapped to whole ns, the stamp resolution): they
@@ -225,19 +226,21 @@ class SimSession:
         self.lockstep = lockstep
         self._step = advance_step
         self.ns_grid = ns_grid
-        script = scripted_commands(scene) if commands is None else list(commands)
-        # Snapped to whole ns (a stamp's resolution) so that a bag's commands re-simulate
-        # exactly; sorted stably: same-time commands keep their order. Queued in the
-        # Simulator's command queue for this command path (ticket None; ``schedule``'s carry
-        # the caller's).
-        self._script = sorted(((to_ns(t) / 1e9, a) for t, a in script), key=lambda c: c[0])
-        self._queue_script()
+        self._set_script(scripted_commands(scene) if commands is None else commands)
         self._held: list[Samples] = []  # event-only blocks of commands applied between advances
         self.error: str | None = None
         self.ended = False
         self.wall0 = time.perf_counter()
         self.realtime = None
         self.shape_x: np.ndarray | None = None
+
+    def _set_script(self, script) -> None:
+        """The script (t s, action) this command path runs, queued. Snapped to whole ns (a
+        stamp's resolution) so that a bag's commands re-simulate exactly; sorted stably:
+        same-time commands keep their order. Queued in the Simulator's command queue for this
+        command path (ticket None; ``schedule``'s carry the caller's)."""
+        self._script = sorted(((to_ns(t) / 1e9, a) for t, a in script), key=lambda c: c[0])
+        self._queue_script()
 
     def _queue_script(self) -> None:
         for t, action in self._script:
@@ -611,23 +614,35 @@ def simulate(scene, commands: list[tuple[float, object]], sink, duration: float 
              ns_grid: bool = True, shape_x: np.ndarray | None = None) -> RunResult:
     """Run ``scene`` (its drive/approach script replaced by ``commands``) and write every topic.
 
-    One recorded simulation, the loop of ``run`` (commands from the scene's script), ``resim``
-    (commands from a bag) and recorded sweeps, so all step the Simulator identically: on the
-    grid of ``SimSession`` (lockstep: boundaries at j·step, step = advance_step s, default one
-    object-state period, ``outputs.advance_step``; ns_grid False: the grid of older bags) and
-    at each command's time, where the command is checked, applied and written to its topic.
-    Same scene + same commands + same step -> bit-identical outputs on one machine; a node
-    that records steps on the same grid.
-
-    sink.write_message(topic, fields, t_ns) receives messages in time order. on_chunk(out,
-    wall) is called after each step with its ``StepOutput`` (progress bar, rerun; with
-    ``shape_x`` positions (m) ``out.shape`` holds the beam shape). KeyboardInterrupt and
-    SimulationError end the run early; the result says which.
+    ``simulate_session`` on a lockstep ``SimSession`` (y-only; a planar scene's session is
+    ``planar.session.PlanarSession``, ``simulate_planar``): the loop of ``run`` (commands from
+    the scene's script), ``resim`` (commands from a bag) and recorded sweeps. advance_step: the
+    grid step (s), default one object-state period (``outputs.advance_step``); ns_grid False:
+    the grid of older bags. shape_x: positions (m) of the beam shape each step's
+    ``out.shape`` holds (rerun).
     """
-    T = scene.duration if duration is None else float(duration)
     ses = SimSession(scene, samples_per_message, object_state_rate, commands=commands,
                      lockstep=True, advance_step=advance_step, ns_grid=ns_grid)
     ses.shape_x = shape_x
+    return simulate_session(ses, sink, scene.duration if duration is None else duration,
+                            on_chunk, keep_laser)
+
+
+def simulate_session(ses: SimSession, sink, duration: float, on_chunk=None,
+                     keep_laser: bool = True) -> RunResult:
+    """A whole recorded run of the lockstep session ``ses`` (a ``SimSession``, y-only or
+    planar) from its start to ``duration`` s: the one loop of every recorded run (``run`` of
+    either model, ``resim``, recorded sweeps), so all step the simulator identically: on the
+    session's grid (boundaries at j·step) and at each command's time, where the command is
+    checked, applied and written to its topic. Same scene + same commands + same step ->
+    bit-identical outputs on one machine; a node that records steps on the same grid.
+
+    sink.write_message(topic, fields, t_ns) receives messages in time order. on_chunk(out,
+    wall) is called after each grid step with its ``StepOutput`` (progress bar, rerun).
+    KeyboardInterrupt and SimulationError end the run early; the result says which. The end
+    of the stream (the partial laser block, the final /diagnostics) is written last.
+    """
+    T = float(duration)
     sim = ses.sim
     res = RunResult(np.empty(0), np.empty(0), 0.0)
     # Bounded: every sample of a short run, an envelope of a long one (trace.py); the samples
@@ -663,7 +678,7 @@ def simulate(scene, commands: list[tuple[float, object]], sink, duration: float 
             if out.exception is not None:
                 res.error = out.exception
                 break
-            if sim.t >= T:
+            if sim.t >= T or ses.ended:
                 break
     except KeyboardInterrupt:
         res.interrupted = True

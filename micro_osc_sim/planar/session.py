@@ -19,7 +19,8 @@ ports as the y-only Simulator's).
   the node's ``ros.planar_bridge.PlanarBridge`` combines it with ``SimBridge``).
 - ``simulate_planar``: a whole recorded planar run (``micro-osc-sim run`` of a planar scene):
   the script through the command path, every message to a sink, each ``[[plane.steps]]``
-  judged at its time.
+  judged at its time; the loop is the y-only run's (``session.simulate_session``), and so is
+  the one ``resim`` re-simulates a planar bag with (a PlanarSession given the bag's commands).
 
 The laser is what the VL10 sees: the PlanarSimulator's ``laser`` column (the pushing finger's
 vertical displacement at the laser spot, zeroed at t = 0 and by ``zero_laser``).
@@ -40,7 +41,6 @@ from micro_osc_sim.interfaces.states import CONTACT, STATE_NAMES
 from micro_osc_sim.outcome import classify
 from micro_osc_sim.outputs import (
     APPROACH,
-    DIAG_OK,
     DRIVE,
     OBJECT,
     OBJECT_STATE_RATE,
@@ -416,14 +416,22 @@ def planar_scripted_commands(scene) -> list[tuple[float, object]]:
 
 
 # The session: SimSession's command path on a PlanarSim.
-from micro_osc_sim.session import CommandResult, SimSession, limit_problem  # noqa: E402
+from micro_osc_sim.session import (  # noqa: E402
+    CommandResult,
+    SimSession,
+    limit_problem,
+    simulate_session,
+)
 
 
 class PlanarSessionMixin:
     """What a SimSession does differently on a PlanarSim (module docstring)."""
 
     def _init_planar(self, scene: Scene, samples_per_message: int, object_state_rate: float,
-                     lockstep: bool, name: str = "/micro_osc_sim") -> None:
+                     lockstep: bool, name: str = "/micro_osc_sim", commands=None,
+                     advance_step: float | None = None, ns_grid: bool = True) -> None:
+        """SimSession.__init__ on a PlanarSim; commands: the script as (t s, action), default
+        the scene's (``planar_scripted_commands``), advance_step, ns_grid: SimSession's."""
         self.scene = scene
         self.sim = PlanarSim(scene)
         self.sample_rate = float(scene.laser.sample_rate)
@@ -433,11 +441,9 @@ class PlanarSessionMixin:
                                  samples_per_message, object_state_rate, name=name,
                                  hardware_id=scene.name, sphere_z=float(scene.sphere.z or 0.0))
         self.lockstep = lockstep
-        self._step = None
-        self.ns_grid = True
-        self._script = sorted(((to_ns(t) / 1e9, a) for t, a in planar_scripted_commands(scene)),
-                              key=lambda c: c[0])
-        self._queue_script()
+        self._step = advance_step
+        self.ns_grid = ns_grid
+        self._set_script(planar_scripted_commands(scene) if commands is None else commands)
         self._held = []
         self.error = None
         self.ended = False
@@ -515,12 +521,16 @@ class PlanarSessionMixin:
 
 
 class PlanarSession(PlanarSessionMixin, SimSession):
-    """A SimSession on a planar scene (``run`` of a planar scene records through it)."""
+    """A SimSession on a planar scene (``run`` of a planar scene and ``resim`` of its bag record
+    through it); the arguments are SimSession's (commands default the scene's script,
+    ``planar_scripted_commands``)."""
 
     def __init__(self, scene: Scene, samples_per_message: int = SAMPLES_PER_MESSAGE,
-                 object_state_rate: float = OBJECT_STATE_RATE, *, lockstep: bool = True,
-                 name: str = "/micro_osc_sim"):
-        self._init_planar(scene, samples_per_message, object_state_rate, lockstep, name)
+                 object_state_rate: float = OBJECT_STATE_RATE, *, commands=None,
+                 lockstep: bool = True, advance_step: float | None = None,
+                 ns_grid: bool = True, name: str = "/micro_osc_sim"):
+        self._init_planar(scene, samples_per_message, object_state_rate, lockstep, name,
+                          commands, advance_step, ns_grid)
 
 
 # ---------------------------------------------------------------------- whole runs
@@ -539,45 +549,33 @@ class PlanarRunResult:
     def outcomes(self) -> dict:
         return {s.name: s.outcome for s in self.steps}
 
+    def planar_result(self):
+        """The run as a ``planar.run.PlanarResult`` (what ``run_planar`` returns; the input of
+        the summary and the figure, ``planar.report``)."""
+        from micro_osc_sim.planar.run import PlanarResult
+
+        return PlanarResult(self.steps, self.sim, self.wall, self.setup)
+
 
 def simulate_planar(scene: Scene, sink, duration: float | None = None,
                     samples_per_message: int = SAMPLES_PER_MESSAGE,
                     object_state_rate: float = OBJECT_STATE_RATE,
                     on_chunk=None) -> PlanarRunResult:
-    """Run a planar scene through the command path (lockstep on the object-state grid), every
-    message to ``sink.write_message(topic, fields, t_ns)`` in time order; each
-    ``[[plane.steps]]`` is judged at its time. on_chunk(out): called with the ``StepOutput``
-    of every grid step (its ``samples`` a PlanarSamples; rerun's plane) — the same advances
-    as without it (the session stops at the grid either way), so the same messages."""
-    T = scene.duration if duration is None else float(duration)
+    """Run a planar scene through the command path: ``session.simulate_session`` (the y-only
+    run's loop, lockstep on the object-state grid) on a PlanarSession, every message to
+    ``sink.write_message(topic, fields, t_ns)`` in time order; each ``[[plane.steps]]`` is
+    judged at its time (``PlanarSim._judge_due``). on_chunk(out): called with the
+    ``StepOutput`` of every grid step (its ``samples`` a PlanarSamples; rerun's plane). A
+    KeyboardInterrupt ends the stream (a WARN /diagnostics "interrupted"), then is raised
+    again."""
     ses = PlanarSession(scene, samples_per_message, object_state_rate, lockstep=True)
-    res = PlanarRunResult([], 0.0, ses.sim.psim, setup=ses.sim.setup)
-    last = 0
-    t0 = time.perf_counter()
-
-    def emit(msgs):
-        nonlocal last
-        for topic, fields, t_ns in msgs:
-            last = max(last, t_ns)
-            sink.write_message(topic, fields, last)
-
-    while True:  # the PlanarSim judges each step at its time (PlanarSim._judge_due)
-        t_to = T if on_chunk is None else min(ses.grid_next(ses.t), T)
-        out = ses.advance_to(t_to)
-        emit(out.messages)
-        res.rejected.extend(out.rejections)
-        if on_chunk is not None:
-            on_chunk(out)
-        if out.exception is not None:
-            res.error = out.exception
-            break
-        if ses.t >= T or ses.ended:
-            break
-    res.steps = list(ses.sim.judged)
-    res.wall = time.perf_counter() - t0
-    emit(ses.finish(DIAG_OK))
-    res.sim = ses.sim.psim
-    return res
+    run = simulate_session(ses, sink, scene.duration if duration is None else duration,
+                           None if on_chunk is None else (lambda out, wall: on_chunk(out)),
+                           keep_laser=False)
+    if run.interrupted:
+        raise KeyboardInterrupt
+    return PlanarRunResult(list(ses.sim.judged), run.wall, ses.sim.psim, run.rejected,
+                           run.error, ses.sim.setup)
 
 
 __all__ = ["PlanarSim", "PlanarSamples", "PlanarOutputs", "PlanarSession",

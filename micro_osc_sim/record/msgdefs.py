@@ -38,11 +38,17 @@ TOPICS: dict[str, str] = {
 }
 OUTPUT_TOPICS = ("/laser/displacement", "/object/state", "/stage/state", "/clock",
                  "/diagnostics")
+# A planar scene's output beside OUTPUT_TOPICS: the support finger's stage.
+SUPPORT_STATE = "/support/stage/state"
 COMMAND_TOPICS = ("/drive_voltage", "/stage/approach", "/stage/stop")
 # The node's feedback on commands (not produced by run, not compared by resim).
 FEEDBACK_TOPICS = ("/command_status", "/drive/state")
 # What ``run`` records (the node records every topic of TOPICS).
 RUN_TOPICS = {t: TOPICS[t] for t in OUTPUT_TOPICS + ("/drive_voltage", "/stage/approach")}
+# ... and of a planar scene (its script may also move the support finger).
+PLANAR_RUN_TOPICS = {t: TOPICS[t] for t in (
+    "/laser/displacement", "/object/state", "/stage/state", SUPPORT_STATE, "/clock",
+    "/diagnostics", "/drive_voltage", "/stage/approach", "/support/stage/approach")}
 # A recording node's service calls ("reset", "zero_laser", "pause true|false", "step DT"), at
 # the simulation time they took effect: bag-only, replayed by resim.
 SERVICE_CALLS = "/service_calls"
