@@ -40,7 +40,9 @@ OUTPUT_TOPICS = ("/laser/displacement", "/object/state", "/stage/state", "/clock
                  "/diagnostics")
 # A planar scene's output beside OUTPUT_TOPICS: the support finger's stage.
 SUPPORT_STATE = "/support/stage/state"
-COMMAND_TOPICS = ("/drive_voltage", "/stage/approach", "/stage/stop")
+# Every command topic (the support finger's: planar scenes; a y-only node rejects them).
+COMMAND_TOPICS = ("/drive_voltage", "/stage/approach", "/stage/stop", "/support/stage/approach",
+                  "/support/stage/stop")
 # The node's feedback on commands (not produced by run, not compared by resim).
 FEEDBACK_TOPICS = ("/command_status", "/drive/state")
 # What ``run`` records (the node records every topic of TOPICS).

@@ -1,13 +1,18 @@
 """`micro-osc-sim resim BAG`: re-simulate a bag from its scene and commands, compare outputs.
 
 The scene comes from the bag's metadata (JSON, as loaded with overrides); the commands from
-/drive_voltage and /stage/approach, each applied at max(header.stamp, log time). A bag
-written by ``run`` or by the node (metadata scripted_commands = on_topics) has the scene's
-drive/approach script on those topics, so the script is not applied twice; for older node
-bags (no such key) the scene's script runs as well. Stepping (advance_step_s), samples per
-message and object-state rate are taken from the metadata, so a ``run`` bag, and a node bag
-recorded without pause/resume, reset, zero_laser or parameter changes, re-simulate bit for
-bit on the same machine.
+the command topics (/drive_voltage, /stage/approach, /stage/stop, and the support finger's
+/support/stage/approach and /support/stage/stop), each applied at max(header.stamp, log time),
+and from a node's service_calls. A bag written by ``run`` or by the node (metadata
+scripted_commands = on_topics) has the scene's script on those topics, so the script is not
+applied twice; for older node bags (no such key) the scene's script runs as well. Stepping
+(advance_step_s), samples per message and object-state rate are taken from the metadata.
+
+Both models re-simulate through the loop and the command path that recorded them
+(``session.simulate_session``): a y-only bag on a ``SimSession``, a planar bag (a
+pick-and-place scene, ``[plane]``) on a ``planar.session.PlanarSession``, the session ``run``
+and the node use for such a scene. So a ``run`` bag and a node bag re-simulate bit for bit on
+the same machine (docs/recording.md "resim").
 
 Per topic: message counts and, per numeric field, the largest |recorded - new| (SI units;
 arrays elementwise; NaN equals NaN). /diagnostics is compared on its simulation-only content
@@ -31,10 +36,10 @@ from micro_osc_sim.outputs import (
     advance_step,
     diagnostics_summary,
 )
-from micro_osc_sim.record.msgdefs import COMMAND_TOPICS, OUTPUT_TOPICS
+from micro_osc_sim.record.msgdefs import COMMAND_TOPICS, OUTPUT_TOPICS, SUPPORT_STATE
 from micro_osc_sim.record.reader import Bag, fields, iter_bag, read_bag
 from micro_osc_sim.scene.schema import ApproachCommand, DriveCommand
-from micro_osc_sim.session import scripted_commands, simulate
+from micro_osc_sim.session import SimSession, scripted_commands, simulate_session
 
 
 def _t_of(m) -> float:
@@ -43,11 +48,20 @@ def _t_of(m) -> float:
     return max(st.sec * 1_000_000_000 + st.nanosec, m.log_time) / 1e9
 
 
+def _approach(a) -> ApproachCommand:
+    """The ApproachCommand of a StageApproach message (either finger's stage)."""
+    return ApproachCommand.model_construct(x=a.target.x, y=a.target.y, z=a.target.z,
+                                           max_speed=a.max_speed, relative=a.relative)
+
+
 def recorded_commands(bag: Bag) -> list[tuple[float, object]]:
-    """(t s, action) of the bag's command topics, in time order: DriveCommand, ApproachCommand,
-    StopStage (stage/stop), and from a node's service_calls ZeroLaser (zero_laser) and
-    Boundary (pause, step: where the node's advance stopped). A zero_laser goes first among
-    actions of one time (the node applies it before the commands due then)."""
+    """(t s, action) of the bag's command topics, in time order: DriveCommand (with its
+    direction; empty means "y"), ApproachCommand, StopStage (stage/stop), the support finger's
+    SupportMove (support/stage/approach) and StopSupport (support/stage/stop), and from a
+    node's service_calls ZeroLaser (zero_laser) and Boundary (pause, step: where the node's
+    advance stopped). A zero_laser goes first among actions of one time (the node applies it
+    before the commands due then)."""
+    from micro_osc_sim.commands import StopSupport, SupportMove
     from micro_osc_sim.session import Boundary, Flush, SetParameter
     from micro_osc_sim.simulator import StopStage, ZeroLaser
 
@@ -56,6 +70,9 @@ def recorded_commands(bag: Bag) -> list[tuple[float, object]]:
     flushes = {"pause"} | set(str(bag.info.get("laser_flush", "pause")).split())
     out = []
     for m in bag.messages:
+        if m.topic.endswith("/support/stage/stop"):
+            out.append((m.log_time / 1e9, StopSupport()))
+            continue
         if m.topic.endswith("/stage/stop"):
             out.append((m.log_time / 1e9, StopStage()))
             continue
@@ -73,12 +90,11 @@ def recorded_commands(bag: Bag) -> list[tuple[float, object]]:
             d = m.msg
             out.append((_t_of(m), DriveCommand.model_construct(
                 amplitude=d.amplitude_v, frequency=d.frequency_hz, phase=d.phase_rad,
-                enabled=d.enabled)))
+                enabled=d.enabled, direction=getattr(d, "direction", "") or "y")))
         elif m.topic == "/stage/approach":
-            a = m.msg
-            out.append((_t_of(m), ApproachCommand.model_construct(
-                x=a.target.x, y=a.target.y, z=a.target.z, max_speed=a.max_speed,
-                relative=a.relative)))
+            out.append((_t_of(m), _approach(m.msg)))
+        elif m.topic == "/support/stage/approach":
+            out.append((_t_of(m), SupportMove(_approach(m.msg))))
     return sorted(out, key=lambda c: (c[0], not isinstance(c[1], ZeroLaser)))
 
 
@@ -269,9 +285,9 @@ def _check_recorded(bag: Bag, duration, spm, rate, step, scene, allow_long: bool
 
 
 class _ComparingSink:
-    """simulate()'s sink in resim: each re-simulated message goes to the Comparison, and the
-    bag is read on (``messages``, its iterator) up to that message's time, so the recorded
-    partner is there and little waits on either side."""
+    """simulate_session()'s sink in resim: each re-simulated message goes to the Comparison,
+    and the bag is read on (``messages``, its iterator) up to that message's time, so the
+    recorded partner is there and little waits on either side."""
 
     def __init__(self, messages, cmp: Comparison, cut: float, topics):
         self._it, self.cmp, self.cut, self.topics = messages, cmp, cut, set(topics)
@@ -316,16 +332,18 @@ def resim(path: str | Path, atol: float = 0.0, rtol: float = 0.0,
     bag = read_bag(path, on_message=keep_small)
     for line in bag.problems():
         print(f"warning: {line}", file=sys.stderr)
-    if bag.planar:
-        from micro_osc_sim.errors import InputError
-
-        raise InputError(f"{path}: a planar (pick-and-place) bag: resim re-simulates y-only "
-                         "bags only (not implemented for the planar model)")
     scene = bag.scene()
     info = bag.info
+    # The session that recorded the bag: a planar scene's (run, node) or the y-only one.
+    if bag.planar:
+        from micro_osc_sim.planar.session import PlanarSession, planar_scripted_commands
+
+        session, script = PlanarSession, planar_scripted_commands
+    else:
+        session, script = SimSession, scripted_commands
     cmds = recorded_commands(bag)
     if info.get("scripted_commands") != "on_topics":
-        cmds = sorted(scripted_commands(scene) + cmds, key=lambda c: c[0])
+        cmds = sorted(script(scene) + cmds, key=lambda c: c[0])
     duration = bag.info_number("duration_s", tally["last"] / 1e9)
     spm = bag.info_number("samples_per_message", SAMPLES_PER_MESSAGE, int)
     rate = bag.info_number("object_state_rate_hz", OBJECT_STATE_RATE)
@@ -348,14 +366,17 @@ def resim(path: str | Path, atol: float = 0.0, rtol: float = 0.0,
     # Pass 2: the re-simulation compared with the bag as both go, message by message (the
     # recorded stream read up to the time the re-simulation has reached): memory does not
     # grow with the bag (``Comparison``).
-    topics = OUTPUT_TOPICS + COMMAND_TOPICS
+    topics = OUTPUT_TOPICS + (SUPPORT_STATE,) + COMMAND_TOPICS
     cut = math.inf if incomplete is None else round(duration * 1e9)
     # An incomplete bag: both sides up to the last recorded message (the re-simulation's own
     # end-of-stream messages, past it or at it, are not compared).
     cmp = Comparison(atol, rtol)
     sink = _ComparingSink(iter_bag(path, topics)[1], cmp, cut, topics)
-    res = simulate(scene, cmds, sink, duration, spm, rate, keep_laser=False, advance_step=step,
-                   ns_grid=info.get("advance_grid") == "ns")
+    # Planar sessions have always stepped on the whole-ns grid (bags without advance_grid).
+    grid = info.get("advance_grid", "ns" if bag.planar else None)
+    ses = session(scene, spm, rate, commands=cmds, lockstep=True, advance_step=step,
+                  ns_grid=grid == "ns")
+    res = simulate_session(ses, sink, duration, keep_laser=False)
     sink.finish()
     rep = cmp.report(drop_unpaired_new=incomplete is not None)
     return {"bag": str(path), "scene": scene.name, "duration_s": duration, "atol": atol,
