@@ -33,7 +33,7 @@ def _row(th_s, volts, phase, pick, rtol=1e-6):
 
 def test_cells_count_each_outcome_with_its_interval(tmp_path):
     outs = ["picked", "picked", "dropped", "picked"]
-    t = _table(tmp_path / "s", [_row(0.0, 20.0, p, o) for p, o in zip(PHASES, outs)])
+    t = _table(tmp_path / "s", [_row(0.0, 20.0, p, o) for p, o in zip(PHASES, outs, strict=True)])
     (c,), steps = cells(t)
     assert steps == [("pick", "pick")]
     st = c["steps"]["pick"]
@@ -44,11 +44,11 @@ def test_cells_count_each_outcome_with_its_interval(tmp_path):
 def test_convergence_compares_members_per_cell_over_several_tables(tmp_path):
     # Cell A (20 V, symmetric) agrees; cell B (5 V, substrate 0.5) differs at one phase.
     a = [_row(0.0, 20.0, p, o, r) for r in (1e-6, 1e-8)
-         for p, o in zip(PHASES, ["picked", "dropped", "picked", "picked"])]
+         for p, o in zip(PHASES, ["picked", "dropped", "picked", "picked"], strict=True)]
     b_def = ["picked", "picked", "dropped", "dropped"]
     b_tight = ["picked", "dropped", "dropped", "dropped"]
-    b = ([_row(0.5, 5.0, p, o, 1e-6) for p, o in zip(PHASES, b_def)]
-         + [_row(0.5, 5.0, p, o, 1e-8) for p, o in zip(PHASES, b_tight)])
+    b = ([_row(0.5, 5.0, p, o, 1e-6) for p, o in zip(PHASES, b_def, strict=True)]
+         + [_row(0.5, 5.0, p, o, 1e-8) for p, o in zip(PHASES, b_tight, strict=True)])
     conv = convergence([_table(tmp_path / "a", a), _table(tmp_path / "b", b)])
     assert (conv["rtol_default"], conv["rtol_tight"]) == (1e-6, 1e-8)
     by = {(c["contact_angles_rad"]["substrate"], c["voltage_V"]): c["steps"]["pick"]
