@@ -96,25 +96,11 @@ class PickAndPlaceController:
     of ``support/stage/approach`` messages."""
 
     def __init__(self, client, dt: float = 5e-4, support_action: bool = False):
-        from micro_osc_sim_msgs.msg import StageApproach, StageState
-        from std_msgs.msg import Empty
-
-        from micro_osc_sim.ros.qos import COMMAND_SUB_QOS, STATE_QOS
-
         self.c = client
         self.dt = float(dt)
         node = client.client
-        client._pubs["support/stage/approach"] = node.create_publisher(
-            StageApproach, "support/stage/approach", COMMAND_SUB_QOS)
-        client._pubs["support/stage/stop"] = node.create_publisher(
-            Empty, "support/stage/stop", COMMAND_SUB_QOS)
-        self.support_states: list = []
-        client._subs.append(client._counted(node.create_subscription(
-            StageState, "support/stage/state", self.support_states.append, STATE_QOS),
-            self.support_states.append))
-        client._wait(lambda: all(p.get_subscription_count() > 0
-                                 for p in client._pubs.values()),
-                     "the node's support/stage topics")
+        client.use_support()
+        self.support_states = client.support_stage_states
         self.support_move = None  # the support/stage/move action client (support_action)
         self.results: dict = {}  # id(Sent) of a goal -> its result future
         if support_action:
@@ -147,12 +133,10 @@ class PickAndPlaceController:
     # ------------------------------------------------------------------ what it does
     def send(self, t: float, cmd) -> None:
         """Publish ``cmd`` stamped to take effect at t (s)."""
-        from micro_osc_sim.ros.convert import approach_msg, drive_msg
-
         if cmd[0] == "drive":
             _, a, f, direction, on = cmd
-            msg = drive_msg(a, f, 0.0, enabled=on, direction=direction)
-            s = self.c._publish("drive_voltage", msg, t)
+            s = (self.c.drive(a, f, 0.0, at=t, direction=direction) if on
+                 else self.c.drive_off(at=t, direction=direction))
         else:
             which, target, speed, relative = cmd
             if relative:
@@ -165,8 +149,8 @@ class PickAndPlaceController:
             if which == "support" and self.support_move is not None:
                 s = self.move_goal(t, xyz, speed, relative)
             else:
-                topic = "stage/approach" if which == "pusher" else "support/stage/approach"
-                s = self.c._publish(topic, approach_msg(*xyz, speed, relative), t)
+                move = self.c.approach if which == "pusher" else self.c.support_approach
+                s = move(*xyz, speed, relative, at=t)
         self.sent.append((cmd, s))
 
     def move_goal(self, t: float, xyz: tuple, speed: float, relative: bool):
@@ -177,13 +161,10 @@ class PickAndPlaceController:
         its next step waits for the goal's ACCEPTED); its end is also the goal's result."""
         from micro_osc_sim_msgs.action import MoveStage
 
-        from micro_osc_sim.testing import Sent
-
         self.step_to(t)
         g = MoveStage.Goal(max_speed=float(speed), relative=bool(relative))
         g.target.x, g.target.y, g.target.z = (float(v) for v in xyz)
-        s = Sent("support/stage/move", 0)
-        self.c._sent.append(s)
+        s = self.c.track_goal("support/stage/move")
         fut = self.support_move.send_goal_async(g)
         self.c._wait(fut.done, "the support/stage/move goal response")
         self.results[id(s)] = fut.result().get_result_async()

@@ -263,17 +263,67 @@ class SimClient:
         return s
 
     def drive(self, amplitude_v: float, frequency_hz: float, phase_rad: float = 0.0,
-              at: float | None = None) -> Sent:
-        """drive_voltage on (V, Hz, rad); at: simulation time it takes effect (None: now)."""
+              at: float | None = None, direction: str = "y") -> Sent:
+        """drive_voltage on (V, Hz, rad); at: simulation time it takes effect (None: now);
+        direction: "y" up-down, "z" left-right (planar scenes only)."""
         from micro_osc_sim.ros.convert import drive_msg
 
-        return self._publish("drive_voltage", drive_msg(amplitude_v, frequency_hz, phase_rad),
-                             at)
+        return self._publish("drive_voltage", drive_msg(amplitude_v, frequency_hz, phase_rad,
+                                                        direction=direction), at)
 
-    def drive_off(self, at: float | None = None) -> Sent:
+    def drive_off(self, at: float | None = None, direction: str = "y") -> Sent:
         from micro_osc_sim.ros.convert import drive_msg
 
-        return self._publish("drive_voltage", drive_msg(0.0, 1.0, 0.0, enabled=False), at)
+        return self._publish("drive_voltage", drive_msg(0.0, 1.0, 0.0, enabled=False,
+                                                        direction=direction), at)
+
+    def use_support(self) -> None:
+        """The support finger's topics (planar scenes): publishers on support/stage/approach
+        and support/stage/stop, ``support_stage_states`` from support/stage/state; waits until
+        the node has matched them. Called by ``support_approach``/``support_stop``; once."""
+        if "support/stage/approach" in self._pubs:
+            return
+        from micro_osc_sim_msgs.msg import StageApproach, StageState
+        from std_msgs.msg import Empty
+
+        from micro_osc_sim.ros.qos import COMMAND_SUB_QOS, STATE_QOS
+
+        c = self.client
+        self._pubs["support/stage/approach"] = c.create_publisher(
+            StageApproach, "support/stage/approach", COMMAND_SUB_QOS)
+        self._pubs["support/stage/stop"] = c.create_publisher(
+            Empty, "support/stage/stop", COMMAND_SUB_QOS)
+        self.support_stage_states: list = []
+        cb = self.support_stage_states.append
+        self._subs.append(self._counted(c.create_subscription(
+            StageState, "support/stage/state", cb, STATE_QOS), cb))
+        self._wait(lambda: all(p.get_subscription_count() > 0 for p in self._pubs.values()),
+                   "the node's support/stage topics")
+
+    def support_approach(self, x: float, y: float, z: float, max_speed: float = math.inf,
+                         relative: bool = False, at: float | None = None) -> Sent:
+        """support/stage/approach (planar scenes): the support finger's stage to (x, y, z) m
+        (or by it, relative) at max_speed m/s; at: simulation time it takes effect."""
+        from micro_osc_sim.ros.convert import approach_msg
+
+        self.use_support()
+        return self._publish("support/stage/approach",
+                             approach_msg(x, y, z, max_speed, relative), at)
+
+    def support_stop(self) -> Sent:
+        """support/stage/stop: the support finger's stage brakes and holds."""
+        from std_msgs.msg import Empty
+
+        self.use_support()
+        return self._publish("support/stage/stop", Empty(), None)
+
+    def track_goal(self, action: str) -> Sent:
+        """A Sent for a goal this client sends on ``action`` (e.g. "support/stage/move") with
+        its own action client: its statuses arrive on command_status as a message's do
+        (command_topic = the action's name, stamp 0) and are matched to it."""
+        s = Sent(action, 0)
+        self._sent.append(s)
+        return s
 
     def approach(self, x: float, y: float, z: float, max_speed: float = math.inf,
                  relative: bool = False, at: float | None = None) -> Sent:
