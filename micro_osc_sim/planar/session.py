@@ -63,7 +63,7 @@ from micro_osc_sim.planar.build import PUSHER, SUPPORT, build_planar
 from micro_osc_sim.planar.friction import STICK
 from micro_osc_sim.planar.layout import I_STATE
 from micro_osc_sim.planar.run import script_amplitude
-from micro_osc_sim.planar.simulate import PlanarSimulator
+from micro_osc_sim.planar.simulate import CHATTER_EVENTS, PlanarSimulator
 from micro_osc_sim.samples import SAMPLE_FIELDS, Event, Samples, SimStatus
 from micro_osc_sim.scene.schema import ApproachCommand, DriveCommand, Scene
 from micro_osc_sim.simulator import StopStage, ZeroLaser
@@ -128,10 +128,15 @@ class PlanarSim:
     """A PlanarSimulator as the ``Simulator`` of a ``SimSession`` (module docstring).
 
     scene: a planar scene whose drive/approach/support script the owner's command path runs
-    (its zero_laser commands are the Simulator's own, as in the y-only twin)."""
+    (its zero_laser commands are the Simulator's own, as in the y-only twin); keep_history:
+    see ``__init__``."""
 
-    def __init__(self, scene: Scene):
+    def __init__(self, scene: Scene, keep_history: bool = True):
         self.scene = scene
+        # False (the node, which runs for days): samples and events handed out by ``advance``
+        # are dropped (the chatter guard's last CHATTER_EVENTS events kept); True (run,
+        # resim): the PlanarSimulator keeps the whole run (the summary and figure use it).
+        self.keep_history = bool(keep_history)
         self.setup = build_planar(scene)
         self.model = self.setup.model
         self.max_amplitude = float(scene.drive.max_amplitude)
@@ -314,6 +319,12 @@ class PlanarSim:
                 evs.append(Event(e.t, e.what, {"contact": e.contact, "from": e.old,
                                                "to": e.new}))
         self._n_events = len(self.psim.events)
+        if not self.keep_history:
+            del self.psim.samples[:]
+            self._k = 0
+            n_drop = max(0, self._n_events - CHATTER_EVENTS)
+            del self.psim.events[:n_drop]
+            self._n_events -= n_drop
         evs.sort(key=lambda e: e.t)
         return self._columns(np.array(rows) if rows else None, evs)
 
@@ -332,13 +343,10 @@ class PlanarSim:
         def contact(name, col):
             return per[:, names.index(name), col] if name in names else np.zeros(n)
 
-        # The stages (x, y, z) at the samples: x from the stage, y and z as sampled.
-        sx = float(self.stage.state(self.t)[0][0])
-        ux = float(self.support_stage.state(self.t)[0][0])
+        # The stages (x, y, z) at the samples.
         stage = np.array([self.stage.state(ti)[0] for ti in t]) if n else np.zeros((0, 3))
         sup = (np.array([self.support_stage.state(ti)[0] for ti in t]) if n
                else np.zeros((0, 3)))
-        del sx, ux
         moving = np.array([self.stage.moving(ti) for ti in t], bool)
         sup_moving = np.array([self.support_stage.moving(ti) for ti in t], bool)
         # ContactState per sample: gap, state, normal force, friction, stick, roll stick.
@@ -429,11 +437,13 @@ class PlanarSessionMixin:
 
     def _init_planar(self, scene: Scene, samples_per_message: int, object_state_rate: float,
                      lockstep: bool, name: str = "/micro_osc_sim", commands=None,
-                     advance_step: float | None = None, ns_grid: bool = True) -> None:
+                     advance_step: float | None = None, ns_grid: bool = True,
+                     keep_history: bool = False) -> None:
         """SimSession.__init__ on a PlanarSim; commands: the script as (t s, action), default
-        the scene's (``planar_scripted_commands``), advance_step, ns_grid: SimSession's."""
+        the scene's (``planar_scripted_commands``), advance_step, ns_grid: SimSession's;
+        keep_history: ``PlanarSim``'s (False: the node's memory stays bounded)."""
         self.scene = scene
-        self.sim = PlanarSim(scene)
+        self.sim = PlanarSim(scene, keep_history)
         self.sample_rate = float(scene.laser.sample_rate)
         self.sample_period = 1.0 / self.sample_rate
         self.has_sphere = True
@@ -530,7 +540,7 @@ class PlanarSession(PlanarSessionMixin, SimSession):
                  lockstep: bool = True, advance_step: float | None = None,
                  ns_grid: bool = True, name: str = "/micro_osc_sim"):
         self._init_planar(scene, samples_per_message, object_state_rate, lockstep, name,
-                          commands, advance_step, ns_grid)
+                          commands, advance_step, ns_grid, keep_history=True)
 
 
 # ---------------------------------------------------------------------- whole runs
