@@ -451,7 +451,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("results", type=Path, help="the sweep's results.parquet")
     p.add_argument("--convergence", type=Path, action="append", default=None,
                    help="results.parquet of `sweep sweeps/pick_and_place_convergence*.toml` "
-                        "(repeat for several tables; each has the same two solver.rtol)")
+                        "(repeat for several tables; each rtol is compared with the tightest)")
     p.add_argument("--out", type=Path, default=Path("docs/pick_and_place"),
                    help="directory for pick_and_place.{md,json,png}")
     p.set_defaults(func=cmd_pick_and_place)

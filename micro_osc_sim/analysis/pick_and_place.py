@@ -75,11 +75,12 @@ def _cell_key(r: dict) -> tuple:
 
 
 def convergence(results: Path | list[Path]) -> dict:
-    """From one or several convergence tables (each with the same two solver.rtol values):
-    per cell (asymmetry, voltage) and step: the members whose outcome at the default rtol
-    equals the one at the tight rtol (every other parameter the same), the phases of those
-    that differ, both success intervals, and whether the cell agrees (every member the same
-    and the intervals overlapping: the brief's test of a default setting)."""
+    """From one or several convergence tables: each solver.rtol of them (two or more in all)
+    but the tightest compared with the tightest, per cell (asymmetry, voltage) and step: the
+    members whose outcome at that rtol equals the one at the tightest (every other parameter
+    the same), the phases of those that differ, both success intervals, and whether the cell
+    agrees (every member the same and the intervals overlapping: the brief's test of a
+    default setting). ``comparisons`` loosest first."""
     tables = [results] if isinstance(results, (str, Path)) else list(results)
     steps = _steps_of(tables[0])
     rows = []
@@ -88,10 +89,9 @@ def convergence(results: Path | list[Path]) -> dict:
             raise ValueError(f"{tab}: its scene's steps differ from {tables[0]}'s")
         rows += _rows(tab)
     rtols = sorted({float(r[RTOL]) for r in rows})
-    if len(rtols) != 2:
-        raise ValueError(f"{', '.join(map(str, tables))}: convergence tables have two "
+    if len(rtols) < 2:
+        raise ValueError(f"{', '.join(map(str, tables))}: convergence tables need two or more "
                          f"solver.rtol values in all, found {rtols}")
-    tight, default = rtols
     members: dict[tuple, dict] = defaultdict(dict)
     for r in rows:
         m = members[(_cell_key(r), float(r["drive.phase"]))]
@@ -100,14 +100,22 @@ def convergence(results: Path | list[Path]) -> dict:
                              f"drive.phase = {r['drive.phase']} rad is in the convergence "
                              f"tables twice at rtol {r[RTOL]}")
         m[float(r[RTOL])] = r
+    tight = rtols[0]
+    comps = [{"rtol": rt, "cells": _compare(members, steps, rt, tight)}
+             for rt in reversed(rtols[1:])]
+    return {"rtol_tight": tight, "comparisons": comps}
+
+
+def _compare(members: dict, steps, rtol: float, tight: float) -> list[dict]:
+    """``convergence``'s cells for the members run at both rtol and tight."""
     by_cell: dict[tuple, dict] = {}
-    for (cell, phase), pair in sorted(members.items()):
-        if len(pair) != 2:
+    for (cell, phase), runs in sorted(members.items()):
+        if rtol not in runs or tight not in runs:
             continue
         v = by_cell.setdefault(cell, {name: {"same": 0, "n": 0, "k_default": 0, "k_tight": 0,
                                              "differ_phases_rad": []} for name, _ in steps})
         for name, kind in steps:
-            a, b = (pair[default].get(step_column(name)), pair[tight].get(step_column(name)))
+            a, b = (runs[rtol].get(step_column(name)), runs[tight].get(step_column(name)))
             st = v[name]
             st["n"] += 1
             st["same"] += int(a == b)
@@ -126,7 +134,7 @@ def convergence(results: Path | list[Path]) -> dict:
             st["agrees"] = st["same"] == st["n"] and st["intervals_overlap"]
         out.append({"contact_angles_rad": {"endeffector": th_e, "substrate": th_s},
                     "voltage_V": volts, "steps": v})
-    return {"rtol_default": default, "rtol_tight": tight, "cells": out}
+    return out
 
 
 def _p(st: dict) -> str:
@@ -153,19 +161,22 @@ def markdown(cell_list: list[dict], steps, conv: dict | None, command: str) -> s
                      f"{c['n']} | " + " | ".join(_p(c["steps"][n]) for n, _ in steps)
                      + f" | {other or '–'} |")
     if conv is not None:
-        lines += ["", f"Convergence: the same members at rtol {conv['rtol_default']:g} (the "
-                  f"default) and {conv['rtol_tight']:g}: members with the same outcome, and "
-                  "both success intervals:", "",
-                  "| θ finger, θ substrate (rad) | V | step | same outcome | default | tight "
-                  "| intervals overlap |",
-                  "|---|---|---|---|---|---|---|"]
-        for c in conv["cells"]:
-            a = c["contact_angles_rad"]
-            for name, st in c["steps"].items():
-                lines.append(f"| {a['endeffector']:g}, {a['substrate']:g} | "
-                             f"{c['voltage_V']:g} | {name} | {st['same']}/{st['n']} | "
-                             f"{_p(st['default'])} | {_p(st['tight'])} | "
-                             f"{'yes' if st['intervals_overlap'] else 'NO'} |")
+        lines += ["", f"Convergence: the same members at each rtol and at rtol "
+                  f"{conv['rtol_tight']:g}: members with the same outcome (and the phases, rad, "
+                  "of those that differ), and both success intervals:", "",
+                  "| rtol | θ finger, θ substrate (rad) | V | step | same outcome | at rtol "
+                  f"| at {conv['rtol_tight']:g} | intervals overlap |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for comp in conv["comparisons"]:
+            for c in comp["cells"]:
+                a = c["contact_angles_rad"]
+                for name, st in c["steps"].items():
+                    differ = ", ".join(f"{ph:.2f}" for ph in st["differ_phases_rad"])
+                    lines.append(f"| {comp['rtol']:g} | {a['endeffector']:g}, "
+                                 f"{a['substrate']:g} | {c['voltage_V']:g} | {name} | "
+                                 f"{st['same']}/{st['n']}{f' (differ: {differ})' if differ else ''}"
+                                 f" | {_p(st['default'])} | {_p(st['tight'])} | "
+                                 f"{'yes' if st['intervals_overlap'] else 'NO'} |")
     return "\n".join(lines) + "\n"
 
 

@@ -50,9 +50,9 @@ def test_convergence_compares_members_per_cell_over_several_tables(tmp_path):
     b = ([_row(0.5, 5.0, p, o, 1e-6) for p, o in zip(PHASES, b_def, strict=True)]
          + [_row(0.5, 5.0, p, o, 1e-8) for p, o in zip(PHASES, b_tight, strict=True)])
     conv = convergence([_table(tmp_path / "a", a), _table(tmp_path / "b", b)])
-    assert (conv["rtol_default"], conv["rtol_tight"]) == (1e-6, 1e-8)
+    assert conv["rtol_tight"] == 1e-8 and [c["rtol"] for c in conv["comparisons"]] == [1e-6]
     by = {(c["contact_angles_rad"]["substrate"], c["voltage_V"]): c["steps"]["pick"]
-          for c in conv["cells"]}
+          for c in conv["comparisons"][0]["cells"]}
     assert by[(0.0, 20.0)]["same"] == 4 and by[(0.0, 20.0)]["agrees"]
     st = by[(0.5, 5.0)]
     assert (st["same"], st["n"], st["differ_phases_rad"]) == (3, 4, [1.5])
@@ -62,8 +62,18 @@ def test_convergence_compares_members_per_cell_over_several_tables(tmp_path):
 
 def test_a_table_with_one_tolerance_is_refused(tmp_path):
     t = _table(tmp_path / "a", [_row(0.0, 5.0, p, "picked") for p in PHASES])
-    with pytest.raises(ValueError, match="two solver.rtol values"):
+    with pytest.raises(ValueError, match="two or more solver.rtol values"):
         convergence(t)
+
+
+def test_each_looser_tolerance_is_compared_with_the_tightest(tmp_path):
+    outs = {1e-6: ["dropped"] * 4, 1e-7: ["picked", "picked", "picked", "dropped"],
+            1e-8: ["picked"] * 4}
+    rows = [_row(0.0, 20.0, p, o, rt) for rt, os in outs.items()
+            for p, o in zip(PHASES, os, strict=True)]
+    conv = convergence(_table(tmp_path / "a", rows))
+    same = {c["rtol"]: c["cells"][0]["steps"]["pick"]["same"] for c in conv["comparisons"]}
+    assert same == {1e-6: 0, 1e-7: 3}
 
 
 def test_report_and_command_write_the_tables(tmp_path, capsys):
@@ -71,11 +81,11 @@ def test_report_and_command_write_the_tables(tmp_path, capsys):
     c = _table(tmp_path / "c", [_row(0.0, 5.0, p, "picked", r) for r in (1e-6, 1e-8)
                                 for p in PHASES])
     data = report(t, tmp_path / "out", [c])
-    assert data["convergence"]["cells"][0]["steps"]["pick"]["agrees"]
+    assert data["convergence"]["comparisons"][0]["cells"][0]["steps"]["pick"]["agrees"]
     assert main(["pick-and-place", str(t), "--convergence", str(c),
                  "--out", str(tmp_path / "out2")]) == 0
     md = (tmp_path / "out2" / "pick_and_place.md").read_text()
-    assert "| 0, 0 | 5 | pick | 4/4 | 1.00 [0.51, 1.00] | 1.00 [0.51, 1.00] | yes |" in md
+    assert "| 1e-06 | 0, 0 | 5 | pick | 4/4 | 1.00 [0.51, 1.00] | 1.00 [0.51, 1.00] | yes |" in md
     # The same table twice: its members would count twice.
     assert main(["pick-and-place", str(t), "--convergence", str(c), "--convergence", str(c),
                  "--out", str(tmp_path / "out3")]) != 0
