@@ -15,7 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-from threadpoolctl import threadpool_limits
+
+from micro_osc_sim.blas import one_blas_thread
 
 Segment = tuple[float, float, float, float]  # (x_start m, x_end m, EI N·m², rhoA kg/m)
 
@@ -117,7 +118,7 @@ def solve_modes(mesh: BeamMesh, n_modes: int | None = None) -> BeamModes:
     n = mesh.n_dof if n_modes is None else min(n_modes, mesh.n_dof)
     # One BLAS thread: a multi-threaded eigen-solve differs in the last bits, and the impact
     # dynamics would amplify that into run-to-run differences between front ends.
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         w2, vecs = scipy.linalg.eigh(k, m, subset_by_index=[0, n - 1])
     return BeamModes(mesh, np.sqrt(np.maximum(w2, 0.0)), vecs, k, m)
 

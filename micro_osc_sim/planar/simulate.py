@@ -30,6 +30,7 @@ import numpy as np
 from scipy.integrate import Radau
 
 from micro_osc_sim.beam.stage import Stage
+from micro_osc_sim.blas import one_blas_thread
 from micro_osc_sim.errors import SimulationError
 from micro_osc_sim.interfaces.states import CONTACT, STATE_NAMES, settle_state, updated_history
 from micro_osc_sim.planar.equations import (
@@ -283,15 +284,17 @@ class PlanarSimulator:
     # ---- time ---------------------------------------------------------------------------------
 
     def advance(self, t_end: float) -> None:
-        """Integrate to t_end (s), restarting at every stage breakpoint."""
+        """Integrate to t_end (s), restarting at every stage breakpoint. On one BLAS thread
+        (``micro_osc_sim.blas``): the same bits in every front end."""
         if not t_end >= self.t:
             raise ValueError(f"advance: t_end = {t_end!r} s is before the current time {self.t} s")
-        while self.t < t_end:
-            cuts = [t_end]
-            for st in self.stages:
-                cuts += st.breakpoints(self.t, t_end)
-            t_cut = min(cuts)
-            self._integrate_piece(t_cut)
+        with one_blas_thread():
+            while self.t < t_end:
+                cuts = [t_end]
+                for st in self.stages:
+                    cuts += st.breakpoints(self.t, t_end)
+                t_cut = min(cuts)
+                self._integrate_piece(t_cut)
 
     def _integrate_piece(self, t_end: float) -> None:
         """Integrate with constant inputs to t_end, restarting at located events."""
