@@ -15,6 +15,7 @@ columns are kept as arrays of doubles (8 per message: 64 kB per simulated second
 
 from __future__ import annotations
 
+import math
 import sys
 from array import array
 from pathlib import Path
@@ -63,23 +64,44 @@ ZOOM = 1e-3  # s either side of the first approach
 OBJECT_BATCH = 4096  # object/state messages buffered before they enter the traces
 
 
+#: A planar bag's /object/state columns: the sphere in the plane and each contact's gap and
+#: interface state (``<contact>_gap``, ``<contact>_interface``; NaN where a message lacks it).
+PLANAR_CONTACTS = ("eo", "sf", "os")
+PLANAR_KEYS = ("position_y", "position_z", "angle",
+               *(f"{c}_{f}" for c in PLANAR_CONTACTS for f in ("gap", "interface")))
+
+
+def planar_value(msg, key: str) -> float:
+    """ObjectState field ``key`` of PLANAR_KEYS (a contact's from ``msg.contacts``)."""
+    name, _, field = key.partition("_")
+    if name in PLANAR_CONTACTS:
+        for c in msg.contacts:
+            if c.name == name:
+                return float(getattr(c, field))
+        return math.nan
+    return float(getattr(msg, key))
+
+
 class ObjectColumns:
     """The /object/state columns of a bag of any length in bounded memory: one
     ``trace.LaserTrace`` per field (every message of a short bag, the min/max envelope of a
-    long one), fed in batches; ``first`` keeps each field's first value, ``n`` the count."""
+    long one), fed in batches; ``first`` keeps each field's first value, ``n`` the count.
+    keys/value: the fields and how to read one (OBJECT_KEYS; a planar bag's PLANAR_KEYS)."""
 
-    def __init__(self):
+    def __init__(self, keys=OBJECT_KEYS, value=None):
         from micro_osc_sim.trace import LaserTrace
 
-        self.traces = {k: LaserTrace() for k in OBJECT_KEYS}
+        self.keys = tuple(keys)
+        self._value = value or (lambda msg, k: float(getattr(msg, k)))
+        self.traces = {k: LaserTrace() for k in self.keys}
         self.first: dict[str, float] = {}
         self.n = 0
-        self._buf = {k: array("d") for k in ("t", *OBJECT_KEYS)}
+        self._buf = {k: array("d") for k in ("t", *self.keys)}
 
     def add(self, t: float, msg) -> None:
         self._buf["t"].append(t)
-        for k in OBJECT_KEYS:
-            self._buf[k].append(float(getattr(msg, k)))
+        for k in self.keys:
+            self._buf[k].append(self._value(msg, k))
         self.n += 1
         if len(self._buf["t"]) >= OBJECT_BATCH:
             self._flush()
@@ -88,11 +110,11 @@ class ObjectColumns:
         if not len(self._buf["t"]):
             return
         t = np.frombuffer(self._buf["t"], dtype=float).copy()
-        for k in OBJECT_KEYS:
+        for k in self.keys:
             v = np.frombuffer(self._buf[k], dtype=float).copy()
             self.first.setdefault(k, float(v[0]))
             self.traces[k].add(t, v)
-        self._buf = {k: array("d") for k in ("t", *OBJECT_KEYS)}
+        self._buf = {k: array("d") for k in ("t", *self.keys)}
 
     def series(self, key: str) -> tuple[np.ndarray, np.ndarray]:
         """(t s, value SI) of field ``key`` to draw."""
@@ -100,14 +122,15 @@ class ObjectColumns:
         return self.traces[key].series()
 
 
-def _stream(path: Path, first_approach: float | None):
+def _stream(path: Path, first_approach: float | None, planar: bool = False):
     """One streaming pass over the laser and object/state messages: (LaserTrace, zoom
-    (t, d) within ±ZOOM of first_approach, ObjectColumns, laser message count)."""
+    (t, d) within ±ZOOM of first_approach, ObjectColumns, laser message count); planar:
+    the object columns are PLANAR_KEYS."""
     from micro_osc_sim.trace import LaserTrace
 
     trace = LaserTrace()
     zt, zd = [], []
-    cols = ObjectColumns()
+    cols = ObjectColumns(PLANAR_KEYS, planar_value) if planar else ObjectColumns()
     n_laser = 0
     _, messages = iter_bag(path, topics=["/laser/displacement", "/object/state"])
     for m in messages:
@@ -129,9 +152,33 @@ def _stream(path: Path, first_approach: float | None):
     return trace, zoom, cols, n_laser
 
 
+def _planar_panels(axes, o: ObjectColumns, name: str) -> None:
+    """A planar bag's sphere figure: its centre (y, z) from the start, each contact's gap and
+    interface state (eo pushing finger, sf support finger, os substrate)."""
+    for key, label in (("position_y", "y_o − y_o(0)"), ("position_z", "z_o − z_o(0)")):
+        t, v = o.series(key)
+        axes[0].plot(t * 1e3, (v - o.first[key]) * 1e6, lw=0.8, label=label)
+    axes[0].set_ylabel("sphere centre (µm)")
+    axes[0].legend(fontsize=7)
+    axes[0].set_title(f"{name}: the sphere in the plane (ground truth, {o.n} object/state "
+                      "messages; y positive towards the substrate)", fontsize=9)
+    for k, c in enumerate(PLANAR_CONTACTS):
+        t, g = o.series(f"{c}_gap")
+        if np.all(np.isnan(g)):
+            continue
+        axes[1].plot(t * 1e3, np.clip(g, -1e-6, 1e-6) * 1e9, lw=0.8, label=f"g_{c}")
+        t, st = o.series(f"{c}_interface")
+        axes[2].step(t * 1e3, st + 0.05 * k, where="post", label=c)
+    axes[1].set_ylabel("gap (nm, clipped at ±1 µm)")
+    axes[1].legend(fontsize=7, loc="lower left")
+    axes[2].set_yticks([0, 1, 2], ["FLYING", "DIVING", "CONTACT"])
+    axes[2].legend(fontsize=7)
+
+
 def plot_bag(path: str | Path, out_dir: str | Path | None = None,
              force: bool = False) -> list[Path]:
-    """Write <bag stem>_fig9_laser.png and <bag stem>_fig11_sphere.png; return their paths.
+    """Write <bag stem>_fig9_laser.png and <bag stem>_fig11_sphere.png; return their paths
+    (a planar bag's second figure: the sphere in the plane and its three contacts).
 
     Never over an existing file or through a symlink unless ``force`` (``files.savefig``);
     both names are checked before the bag is read."""
@@ -149,14 +196,11 @@ def plot_bag(path: str | Path, out_dir: str | Path | None = None,
         for t in targets:
             refuse(t, "--force")
     bag = read_bag(path, topics=["/stage/approach"])  # and the metadata, the problems
-    if bag.planar:
-        raise InputError(f"{path}: a planar (pick-and-place) bag: plot draws the y-only "
-                         "figures (Figs. 9 and 11); the planar run's figure is the PNG that "
-                         "`micro-osc-sim run` writes beside it")
     for line in bag.problems():
         print(f"warning: {line}; plotting the rest", file=sys.stderr)
     approaches = [_stamp(m) for m in bag.topic("/stage/approach")]
-    trace, (zt, zd), o, n_laser = _stream(path, approaches[0] if approaches else None)
+    trace, (zt, zd), o, n_laser = _stream(path, approaches[0] if approaches else None,
+                                          bool(bag.planar))
     if not n_laser and not o.n:
         raise BagError(f"{path}: nothing to plot (no /laser/displacement or /object/state "
                        f"messages)")
@@ -190,7 +234,9 @@ def plot_bag(path: str | Path, out_dir: str | Path | None = None,
         plt.close(fig)
 
     fig, axes = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True, dpi=110)
-    if o.n:
+    if o.n and bag.planar:
+        _planar_panels(axes, o, name)
+    elif o.n:
         def ms(key):  # (t ms, value) of one field: every message, or its envelope
             t, v = o.series(key)
             return t * 1e3, v

@@ -173,3 +173,26 @@ def test_node_bag_of_a_planar_scene_with_commands_on_topics_resims_identically(s
     assert counts["/support/stage/stop"] == 1 and counts["/stage/stop"] == 1
     assert counts["/drive_voltage"] == 1 and counts["/support/stage/state"] > 0
     assert rep["duration_s"] == pytest.approx(3.5e-3, abs=1e-12)
+
+
+def test_plot_draws_a_planar_bag(planar_bag, tmp_path):
+    """`plot` of a planar bag: the laser figure and the sphere in the plane with its three
+    contacts (it refused planar bags before)."""
+    from micro_osc_sim.record.plot import PLANAR_KEYS, ObjectColumns, planar_value
+
+    out = tmp_path / "figs"
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["plot", str(planar_bag), "--out", str(out)]) == 0
+    stem = planar_bag.stem
+    for f in (f"{stem}_fig9_laser.png", f"{stem}_fig11_sphere.png"):
+        assert (out / f).stat().st_size > 10_000
+    # The columns it draws: every contact of the scene present, the sphere's centre moving.
+    cols = ObjectColumns(PLANAR_KEYS, planar_value)
+    for m in read_bag(planar_bag, topics=["/object/state"]).topic("/object/state"):
+        cols.add(m.log_time / 1e9, m.msg)
+    assert cols.n > 0
+    for c in ("eo", "sf", "os"):
+        _, g = cols.series(f"{c}_gap")
+        assert np.all(np.isfinite(g)), c
+    _, states = cols.series("sf_interface")
+    assert states.max() == 2.0  # the support finger reaches the sphere within DURATION
