@@ -76,29 +76,36 @@ def parse_mode(text: str) -> tuple[str, str | None]:
     raise ValueError(f"--rerun {text!r}: use off, save:PATH.rrd, spawn or connect[:ADDR]")
 
 
-def blueprint():
-    """The default layout: time series on the left, the beam's shape on the right."""
+def _layout(series, spatial_name: str, origin: str):
+    """The layout both views share: the time series (rerun views) stacked on the left, the
+    2D scene at ``origin`` with its info text below it on the right."""
     import rerun.blueprint as rrb
 
     return rrb.Blueprint(
         rrb.Horizontal(
+            rrb.Vertical(*series),
             rrb.Vertical(
-                rrb.TimeSeriesView(name="laser & end-effector (µm)",
-                                   contents=["/laser/**", "/beam/**"]),
-                rrb.TimeSeriesView(name="sphere y_o (µm)", contents=["/sphere/y_o_um"]),
-                rrb.TimeSeriesView(name="gaps (nm)", origin="/gaps"),
-                rrb.TimeSeriesView(name="forces (µN)", origin="/forces"),
-                rrb.TimeSeriesView(name="interface states", origin="/states"),
-            ),
-            rrb.Vertical(
-                rrb.Spatial2DView(name="beam, sphere, substrate", origin="/shape"),
-                rrb.TextDocumentView(name="info", origin="/shape/info"),
+                rrb.Spatial2DView(name=spatial_name, origin=origin),
+                rrb.TextDocumentView(name="info", origin=f"{origin}/info"),
                 row_shares=[4, 1],
             ),
             column_shares=[3, 2],
         ),
         rrb.TimePanel(state="collapsed"),
     )
+
+
+def blueprint():
+    """The default layout: time series on the left, the beam's shape on the right."""
+    import rerun.blueprint as rrb
+
+    return _layout([
+        rrb.TimeSeriesView(name="laser & end-effector (µm)", contents=["/laser/**", "/beam/**"]),
+        rrb.TimeSeriesView(name="sphere y_o (µm)", contents=["/sphere/y_o_um"]),
+        rrb.TimeSeriesView(name="gaps (nm)", origin="/gaps"),
+        rrb.TimeSeriesView(name="forces (µN)", origin="/forces"),
+        rrb.TimeSeriesView(name="interface states", origin="/states"),
+    ], "beam, sphere, substrate", "/shape")
 
 
 class RerunLogger:
@@ -215,28 +222,15 @@ def planar_blueprint(contacts):
     """The planar layout: time series on the left, the plane on the right."""
     import rerun.blueprint as rrb
 
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(
-                rrb.TimeSeriesView(name="laser (µm)", origin="/laser"),
-                rrb.TimeSeriesView(name="sphere z, y (µm)",
-                                   contents=["/sphere/z_um", "/sphere/y_um"]),
-                rrb.TimeSeriesView(name="sphere θ (°)", contents=["/sphere/theta_deg"]),
-                rrb.TimeSeriesView(name="gaps (nm)", origin="/gaps"),
-                rrb.TimeSeriesView(name="normal and friction forces (µN)",
-                                   contents=["/forces/**", "/friction/**"]),
-                rrb.TimeSeriesView(name=f"contact states ({', '.join(contacts)})",
-                                   origin="/states"),
-            ),
-            rrb.Vertical(
-                rrb.Spatial2DView(name="plane (z, y down; µm)", origin="/plane"),
-                rrb.TextDocumentView(name="info", origin="/plane/info"),
-                row_shares=[4, 1],
-            ),
-            column_shares=[3, 2],
-        ),
-        rrb.TimePanel(state="collapsed"),
-    )
+    return _layout([
+        rrb.TimeSeriesView(name="laser (µm)", origin="/laser"),
+        rrb.TimeSeriesView(name="sphere z, y (µm)", contents=["/sphere/z_um", "/sphere/y_um"]),
+        rrb.TimeSeriesView(name="sphere θ (°)", contents=["/sphere/theta_deg"]),
+        rrb.TimeSeriesView(name="gaps (nm)", origin="/gaps"),
+        rrb.TimeSeriesView(name="normal and friction forces (µN)",
+                           contents=["/forces/**", "/friction/**"]),
+        rrb.TimeSeriesView(name=f"contact states ({', '.join(contacts)})", origin="/states"),
+    ], "plane (z, y down; µm)", "/plane")
 
 
 class PlanarRerunLogger(RerunLogger):
