@@ -21,7 +21,7 @@ has:
   open loop on position, as the scene is).
 
 ``object/state`` is read only as a judge, never for a decision: at each step's time
-((d) pick 32 ms, (e) place 45.5 ms, (f) remove 56 ms, (i) release 113 ms) the outcome is
+((d) pick 32 ms, (e) place 45.5 ms, (f) remove 56 ms, (i) release 123 ms) the outcome is
 ``planar.outcome.step_outcome`` of the interface states in ``ObjectState.contacts``.
 
     micro-osc-sim node --scene pick_and_place --ros-args -p start_paused:=true \\
@@ -45,8 +45,8 @@ F_VERTICAL = 3598.015798478478  # Hz: the paper's drive ((g)-(i))
 AMPLITUDE = 5.0  # V
 # (name, kind, t s): the steps judged, as [[plane.steps]] of pick_and_place.toml.
 STEPS = (("pick", "pick", 0.032), ("place", "place", 0.0455), ("remove", "remove", 0.056),
-         ("release", "release", 0.113))
-END = 0.114  # s: the scene's duration
+         ("release", "release", 0.123))
+END = 0.124  # s: the scene's duration
 
 
 def phases():
@@ -71,17 +71,17 @@ def phases():
          [(0.046, ("drive", AMPLITUDE, F_LATERAL, "z", True)),
           (0.046, ("pusher", (0.0, 0.0, -2.0e-5), 1e-2, True)),
           (0.0555, ("drive", 0.0, F_LATERAL, "z", False))]),
-        ("(g) pushing finger onto the top, oscillating up-down",
+        ("(g) pushing finger over the top, down onto it, oscillating up-down",
          [(0.0565, ("pusher", (None, -2.6e-5, None), inf, False)),
           (0.0565, ("pusher", (None, None, -1.45e-3), inf, False)),
-          (0.0565, ("pusher", (None, 0.0, None), inf, False)),
-          (0.0565, ("drive", AMPLITUDE, F_VERTICAL, "y", True)),
-          (0.0575, ("pusher", (None, -1.5e-7, None), 1e-3, False))]),
+          (0.0565, ("pusher", (None, -8.7e-6, None), inf, False)),
+          (0.0565, ("pusher", (None, 4.5e-7, None), 1e-3, False)),
+          (0.067, ("drive", AMPLITUDE, F_VERTICAL, "y", True))]),
         ("(h) support finger removed upwards",
-         [(0.061, ("support", (0.0, -2.0e-4, 0.0), 1e-2, True))]),
+         [(0.068, ("support", (0.0, -2.0e-4, 0.0), 1e-2, True))]),
         ("(i) pushing finger removed upwards, still oscillating",
-         [(0.090, ("pusher", (0.0, -2.0e-5, 0.0), 1e-3, True)),
-          (0.1115, ("drive", 0.0, F_VERTICAL, "y", False))]),
+         [(0.100, ("pusher", (0.0, -2.0e-5, 0.0), 1e-3, True)),
+          (0.1215, ("drive", 0.0, F_VERTICAL, "y", False))]),
     ]
 
 

@@ -379,7 +379,7 @@ class SimSession:
         """A target checked when applied (e.g. an instantaneous move into the sphere)."""
         for ev in events:
             if ev.kind == "rejected":
-                text = rejection_text("stage/approach", ev.t,
+                text = rejection_text(ev.detail.get("topic", "stage/approach"), ev.t,
                                       message_field_text(ev.detail.get("reason", "")))
                 rejections.append(text)
                 messages.extend(self.out.rejection(ev.t, text, self.health))

@@ -32,10 +32,13 @@ def summary(result: PlanarResult) -> dict:
 
 def _event(e) -> dict:
     """One PlanarEvent as the summary has it: a judged step as {t_s, what "step", step, kind,
-    outcome}; a transition as {t_s, contact, what, old, new, v_imp_m_per_s}."""
+    outcome}; a command refused when applied as {t_s, what "rejected", finger, reason}; a
+    transition as {t_s, contact, what, old, new, v_imp_m_per_s}."""
     if e.what == "step":
         return {"t_s": float(e.t), "what": "step", "step": e.contact, "kind": e.old,
                 "outcome": e.new}
+    if e.what == "rejected":
+        return {"t_s": float(e.t), "what": "rejected", "finger": e.contact, "reason": e.new}
     return {"t_s": float(e.t), "contact": e.contact, "what": e.what, "old": e.old,
             "new": e.new, "v_imp_m_per_s": float(e.v_imp)}
 

@@ -12,7 +12,7 @@ from micro_osc_sim.interfaces.states import FLYING, STATE_NAMES
 from micro_osc_sim.planar.build import PUSHER, SUPPORT, PlanarSetup, build_planar
 from micro_osc_sim.planar.layout import I_STATE
 from micro_osc_sim.planar.outcome import step_outcome
-from micro_osc_sim.planar.simulate import PlanarEvent, PlanarSimulator
+from micro_osc_sim.planar.simulate import PlanarEvent, PlanarSimulator, StageJumpRefused
 from micro_osc_sim.scene.schema import Scene
 
 
@@ -42,12 +42,18 @@ class PlanarResult:
         """{step name: outcome}."""
         return {s.name: s.outcome for s in self.steps}
 
+    def rejections(self) -> list:
+        """The commands refused when applied (PlanarEvent what "rejected"), in time order."""
+        return [e for e in self.sim.events if e.what == "rejected"]
+
     def row(self) -> dict:
         """A sweep table's columns of the run: each step's outcome (``step_<name>``), the last
-        step's as ``outcome``, steps, rtf, t_end_s (s), status."""
+        step's as ``outcome``, rejected (commands refused when applied), steps, rtf, t_end_s
+        (s), status."""
         sim = self.sim
         row = {f"step_{s.name}": s.outcome for s in self.steps}
         row.update(outcome=self.steps[-1].outcome if self.steps else "",
+                   rejected=len(self.rejections()),
                    steps=int(sim.counters.steps), t_end_s=float(sim.t),
                    rtf=float(sim.t) / self.wall_s if self.wall_s > 0 else math.nan,
                    status="ok", error="")
@@ -123,7 +129,10 @@ def run_planar(scene: Scene, rtol: float | None = None, atol: float | None = Non
             break
         sim.advance(t)
         if kind == 0:
-            apply_command(sim, item, scene)
+            try:
+                apply_command(sim, item, scene)
+            except StageJumpRefused:
+                pass  # not applied, as the node refuses it; an event "rejected" of the run
         else:
             steps.append(judge(sim, item.name, item.kind))
     sim.advance(scene.duration)
@@ -136,6 +145,8 @@ def format_steps(result: PlanarResult) -> str:
     for s in result.steps:
         states = " / ".join(s.states.get(n, "-") for n in ("eo", "sf", "os"))
         lines.append(f"{s.name:<12} {s.kind:<8} {s.t:>9.4f}  {s.outcome:<10} {states}")
+    for e in (e for e in result.sim.events if e.what == "rejected"):
+        lines.append(f"refused at t = {e.t:.6g} s: {e.contact} stage: {e.new}")
     c = result.sim.counters
     lines.append(f"{c.steps} steps, {c.restarts} restarts, {result.wall_s:.2f} s wall, "
                  f"simulated {result.sim.t:.4g} s (RTF {result.sim.t / result.wall_s:.3g})"

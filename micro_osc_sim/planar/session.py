@@ -55,6 +55,7 @@ from micro_osc_sim.outputs import (
     approach_fields,
     drive_fields,
     header,
+    message_field_text,
     message_target,
     rejection_text,
     to_ns,
@@ -63,7 +64,7 @@ from micro_osc_sim.planar.build import PUSHER, SUPPORT, build_planar
 from micro_osc_sim.planar.friction import STICK
 from micro_osc_sim.planar.layout import I_STATE
 from micro_osc_sim.planar.run import script_amplitude
-from micro_osc_sim.planar.simulate import CHATTER_EVENTS, PlanarSimulator
+from micro_osc_sim.planar.simulate import CHATTER_EVENTS, PlanarSimulator, StageJumpRefused
 from micro_osc_sim.samples import SAMPLE_FIELDS, Event, Samples, SimStatus
 from micro_osc_sim.scene.schema import ApproachCommand, DriveCommand, Scene
 from micro_osc_sim.simulator import StopStage, ZeroLaser
@@ -264,13 +265,19 @@ class PlanarSim:
             self.drive5 = (float(action.amplitude), float(action.frequency),
                            float(action.phase), bool(action.enabled), direction)
             self._pending_events.append(Event(self.t, "drive", {"enabled": action.enabled}))
-        elif isinstance(action, ApproachCommand):
-            p.move_stage(PUSHER, self.target(self.stage, action), action.max_speed)
-            self._pending_events.append(Event(self.t, "approach", {}))
-        elif isinstance(action, SupportMove):
-            p.move_stage(SUPPORT, self.target(self.support_stage, action.approach),
-                         action.approach.max_speed)
-            self._pending_events.append(Event(self.t, "support", {}))
+        elif isinstance(action, (ApproachCommand, SupportMove)):
+            support = isinstance(action, SupportMove)
+            a = action.approach if support else action
+            finger, stage = (SUPPORT, self.support_stage) if support else (PUSHER, self.stage)
+            try:
+                p.move_stage(finger, self.target(stage, a), a.max_speed)
+            except StageJumpRefused as e:  # checked when applied: it depends on the deflection
+                why = str(e).split(": ", 1)[-1]
+                self._pending_events.append(Event(self.t, "rejected", {
+                    "reason": f"approach: {why}",
+                    "topic": "support/stage/approach" if support else "stage/approach"}))
+                return
+            self._pending_events.append(Event(self.t, "support" if support else "approach", {}))
         elif isinstance(action, StopStage):
             self.stage.stop(self.t)
         elif isinstance(action, StopSupport):
@@ -315,6 +322,8 @@ class PlanarSim:
             elif e.what == "step":
                 evs.append(Event(e.t, "step", {"step": e.contact, "kind": e.old,
                                                "outcome": e.new}))
+            elif e.what == "rejected":
+                pass  # _apply's own Event "rejected" (with the topic) carries it
             else:
                 evs.append(Event(e.t, e.what, {"contact": e.contact, "from": e.old,
                                                "to": e.new}))
@@ -511,7 +520,13 @@ class PlanarSessionMixin:
             return CommandResult(False, t, text,
                                  self.out.command(topic, fields, t, self.health, text))
         self.sim.submit(action)
-        self._held.append(self.sim.advance(self.sim.t))
+        applied = self.sim.advance(self.sim.t)
+        self._held.append(applied)
+        late = [e for e in applied.events if e.kind == "rejected"]
+        if late:  # refused when applied (an instantaneous move into the sphere)
+            text = rejection_text(name, t, message_field_text(late[0].detail.get("reason", "")))
+            return CommandResult(False, t, text,
+                                 self.out.command(topic, fields, t, self.health, text))
         until = None
         if isinstance(action, (ApproachCommand, StopStage)):
             until = max(t, float(self.sim.stage.stop_time()))

@@ -23,6 +23,7 @@ angles (Ω the model's omega_scale, rad/s).
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 
@@ -51,6 +52,7 @@ from micro_osc_sim.planar.equations import (
 )
 from micro_osc_sim.planar.friction import SLIP, STICK
 from micro_osc_sim.planar.layout import (
+    G_FINGER,
     I_DIR,
     I_DMAX,
     I_MODE,
@@ -58,6 +60,7 @@ from micro_osc_sim.planar.layout import (
     I_RMODE,
     I_STATE,
     I_VIMP,
+    KIND_FINGER,
     M_FINGER,
     M_PHI,
     M_PHIL,
@@ -94,6 +97,10 @@ MAX_SETTLE = 8
 #: A Zeno chatter: CHATTER_EVENTS transitions within CHATTER_WINDOW s stop the run.
 CHATTER_EVENTS = 1000
 CHATTER_WINDOW = 1e-9
+
+
+class StageJumpRefused(ValueError):
+    """An instantaneous stage move refused because it would put a finger into the sphere."""
 
 
 @dataclass
@@ -191,12 +198,49 @@ class PlanarSimulator:
 
     def move_stage(self, finger: str, target: tuple, max_speed: float) -> None:
         """Start finger's stage moving at the current time to target (x, y, z) m at max_speed
-        (m/s; inf = jump). Refused with a message naming the axis when outside the travel."""
-        st = self.stages[self.model.finger_index(finger)]
-        why = st.check_target(tuple(float(v) for v in target))
+        (m/s; inf = jump). Refused with a message naming the axis when outside the travel
+        (ValueError), and a jump into the sphere (``jump_overlap``) with StageJumpRefused and a
+        PlanarEvent what "rejected" (contact = the finger, new = the reason)."""
+        fi = self.model.finger_index(finger)
+        st = self.stages[fi]
+        target = tuple(float(v) for v in target)
+        why = st.check_target(target)
         if why:
             raise ValueError(f"{finger} stage: {why}")
-        st.command(self.t, tuple(float(v) for v in target), float(max_speed))
+        if math.isinf(max_speed):
+            why = self.jump_overlap(fi, target)
+            if why:  # the stage stays; the refusal is an event of the run
+                self.events.append(PlanarEvent(self.t, finger, "rejected", "jump", why))
+                raise StageJumpRefused(f"{finger} stage: {why}")
+        st.command(self.t, target, float(max_speed))
+
+    def jump_overlap(self, fi: int, target: tuple) -> str | None:
+        """Why an instantaneous move of finger fi's stage to target (x, y, z) m is refused, or
+        None. A real stage cannot jump: a jump that would put the finger, deflected as it is
+        now, deeper into the sphere than it is (a contact gap < 0 and smaller than now) would
+        start a contact at a penetration no approach produces (the same rule as the y-only
+        Simulator's, g_eo < 0)."""
+        m = self.model
+        ks = [k for k in range(m.n_contacts)
+              if m.kind[k] == KIND_FINGER and int(m.geom[k, G_FINGER]) == fi]
+        if not ks:
+            return None
+        before = self.rows_at(self.t, self.x)[:, C_G]
+        keep = self.stages[fi]
+        trial = copy.deepcopy(keep)
+        trial.command(self.t, target, math.inf)
+        self.stages[fi] = trial
+        try:
+            after = self.rows_at(self.t, self.x)[:, C_G]
+        finally:
+            self.stages[fi] = keep
+        for k in ks:
+            if after[k] < 0.0 and after[k] < before[k]:
+                return (f"an instantaneous move to {target} m would put the finger "
+                        f"{-after[k]:.3g} m into the sphere (contact {m.contact_names[k]} gap "
+                        f"{after[k]:.3g} m < 0, now {before[k]:.3g} m; the finger's deflection "
+                        f"now included); use a finite max_speed")
+        return None
 
     def set_drive(self, finger: str, amplitude: float, frequency: float, phase: float = 0.0,
                   enabled: bool = True, direction: str = "y") -> None:

@@ -149,6 +149,8 @@ def run_sweep(spec: SweepSpec | str | Path, out: Path | None = None, workers: in
         if p["scene"] is not None and p["scene"].get("plane"):
             cols += [step_column(st["name"]) for st in p["scene"]["plane"]["steps"]
                      if step_column(st["name"]) not in cols]
+            if "rejected" not in cols:  # commands refused when applied (PlanarResult.row)
+                cols.append("rejected")
     replace_own_text(out / "sweep.json", json.dumps(
         {"spec": spec.model_dump(mode="json"), "axes": param_keys, "points": len(points),
          "point_ids": [p["id"] for p in points]}, indent=1))
