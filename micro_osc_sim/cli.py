@@ -102,16 +102,17 @@ def cmd_run(args) -> int:
 
 
 def cmd_pick_and_place(args) -> int:
-    from micro_osc_sim.analysis.pick_and_place import report
+    from micro_osc_sim.analysis.pick_and_place import report, table_arg
 
-    conv = list(args.convergence or [])
-    for flag, path in [("RESULTS", args.results)] + [("--convergence", c) for c in conv]:
+    conv = [table_arg(c) for c in (args.convergence or [])]
+    for flag, path in [("RESULTS", args.results)] + [("--convergence", c) for c, _ in conv]:
         if not path.is_file():
             raise InputError(f"{flag} {path}: no such file (run `micro-osc-sim sweep "
                              "sweeps/pick_and_place.toml --out DIR` first; its table is "
                              "DIR/results.parquet)")
     cmd = " ".join(["micro-osc-sim pick-and-place", str(args.results)]
-                   + [f"--convergence {c}" for c in conv] + [f"--out {args.out}"])
+                   + [f"--convergence {c}" for c in (args.convergence or [])]
+                   + [f"--out {args.out}"])
     try:
         report(args.results, args.out, conv or None, command=cmd)
     except (KeyError, ValueError) as e:
@@ -449,9 +450,12 @@ def build_parser() -> argparse.ArgumentParser:
                        "and place of Fig. 1 against voltage and surface asymmetry, from "
                        "`sweep sweeps/pick_and_place.toml` (docs/pick_and_place.md)")
     p.add_argument("results", type=Path, help="the sweep's results.parquet")
-    p.add_argument("--convergence", type=Path, action="append", default=None,
+    p.add_argument("--convergence", action="append", default=None,
+                   metavar="PATH[:STEP,...]",
                    help="results.parquet of `sweep sweeps/pick_and_place_convergence*.toml` "
-                        "(repeat for several tables; each rtol is compared with the tightest)")
+                        "(repeat for several tables; each rtol is compared with the tightest); "
+                        ":STEP,... compares only those steps (a table swept from another "
+                        "version of the scene, comparable up to them)")
     p.add_argument("--out", type=Path, default=Path("docs/pick_and_place"),
                    help="directory for pick_and_place.{md,json,png}")
     p.set_defaults(func=cmd_pick_and_place)

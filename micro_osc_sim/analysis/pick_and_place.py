@@ -40,6 +40,21 @@ def _steps_of(results: Path) -> list[tuple[str, str]]:
     return [(s.name, s.kind) for s in scene.plane.steps]
 
 
+def scene_sha256(results: Path) -> str | None:
+    """The base scene's SHA-256 a sweep recorded in its sweep.json (None for a sweep of an
+    older version, which did not record it)."""
+    return json.loads((Path(results).parent / "sweep.json").read_text()).get("base_scene_sha256")
+
+
+def table_arg(text: str) -> tuple[Path, list[str] | None]:
+    """A convergence table argument: PATH, or PATH:STEP[,STEP...] to compare only those steps
+    of it (a table of another version of the scene, comparable up to the steps named)."""
+    head, sep, tail = str(text).rpartition(":")
+    if sep and head and tail and all(n.isidentifier() for n in tail.split(",")):
+        return Path(head), tail.split(",")
+    return Path(text), None
+
+
 def _rows(results: Path) -> list[dict]:
     return read_results(Path(results).parent).to_pylist()  # the sweep directory
 
@@ -74,49 +89,76 @@ def _cell_key(r: dict) -> tuple:
     return (*(float(r.get(k, 0.0)) for k in ASYM), float(r[VOLT]))
 
 
-def convergence(results: Path | list[Path]) -> dict:
+def convergence(results, reference_sha256: str | None = None) -> dict:
     """From one or several convergence tables: each solver.rtol of them (two or more in all)
     but the tightest compared with the tightest, per cell (asymmetry, voltage) and step: the
     members whose outcome at that rtol equals the one at the tightest (every other parameter
     the same), the phases of those that differ, both success intervals, and whether the cell
     agrees (every member the same and the intervals overlapping: the brief's test of a
-    default setting). ``comparisons`` loosest first."""
-    tables = [results] if isinstance(results, (str, Path)) else list(results)
-    steps = _steps_of(tables[0])
-    rows = []
-    for tab in tables:
+    default setting). ``comparisons`` loosest first.
+
+    results: a path or a list of paths or (path, steps) pairs (``table_arg``). A table's steps
+    are compared only if it was swept from the same scene text as the reference (the study's
+    ``reference_sha256``, else the first table's): a table of another version, or of an older
+    sweep that did not record it, needs its comparable steps named (ValueError otherwise)."""
+    items = [results] if isinstance(results, (str, Path)) else list(results)
+    items = [it if isinstance(it, tuple) else (Path(it), None) for it in items]
+    steps = _steps_of(items[0][0])
+    names = [n for n, _ in steps]
+    ref = reference_sha256 if reference_sha256 is not None else scene_sha256(items[0][0])
+    rows, tables = [], []
+    for tab, only in items:
         if _steps_of(tab) != steps:
-            raise ValueError(f"{tab}: its scene's steps differ from {tables[0]}'s")
-        rows += _rows(tab)
-    rtols = sorted({float(r[RTOL]) for r in rows})
+            raise ValueError(f"{tab}: its scene's steps differ from {items[0][0]}'s")
+        sha = scene_sha256(tab)
+        if only is not None:
+            bad = [n for n in only if n not in names]
+            if bad:
+                raise ValueError(f"{tab}: step {bad[0]!r} is not a step of the scene "
+                                 f"({', '.join(names)})")
+            allowed = set(only)
+        elif sha == ref:
+            allowed = set(names)
+        else:
+            raise ValueError(f"{tab}: swept from another version of the scene (base scene "
+                             f"sha256 {sha or 'not recorded'}, the reference's {ref or 'not recorded'}); "
+                             f"name the steps that are comparable: {tab}:{','.join(names)}")
+        tables.append({"path": str(tab), "steps": [n for n in names if n in allowed],
+                       "base_scene_sha256": sha})
+        rows += [(r, allowed) for r in _rows(tab)]
+    rtols = sorted({float(r[RTOL]) for r, _ in rows})
     if len(rtols) < 2:
-        raise ValueError(f"{', '.join(map(str, tables))}: convergence tables need two or more "
-                         f"solver.rtol values in all, found {rtols}")
+        raise ValueError(f"{', '.join(str(t) for t, _ in items)}: convergence tables need two "
+                         f"or more solver.rtol values in all, found {rtols}")
     members: dict[tuple, dict] = defaultdict(dict)
-    for r in rows:
+    for r, allowed in rows:
         m = members[(_cell_key(r), float(r["drive.phase"]))]
         if float(r[RTOL]) in m:
             raise ValueError(f"the member (θ finger, θ substrate rad, V) = {_cell_key(r)}, "
                              f"drive.phase = {r['drive.phase']} rad is in the convergence "
                              f"tables twice at rtol {r[RTOL]}")
-        m[float(r[RTOL])] = r
+        m[float(r[RTOL])] = (r, allowed)
     tight = rtols[0]
     comps = [{"rtol": rt, "cells": _compare(members, steps, rt, tight)}
              for rt in reversed(rtols[1:])]
-    return {"rtol_tight": tight, "comparisons": comps}
+    return {"rtol_tight": tight, "comparisons": comps, "tables": tables}
 
 
 def _compare(members: dict, steps, rtol: float, tight: float) -> list[dict]:
-    """``convergence``'s cells for the members run at both rtol and tight."""
+    """``convergence``'s cells for the members run at both rtol and tight, each step over the
+    members whose two tables both compare it."""
     by_cell: dict[tuple, dict] = {}
     for (cell, phase), runs in sorted(members.items()):
         if rtol not in runs or tight not in runs:
             continue
-        v = by_cell.setdefault(cell, {name: {"same": 0, "n": 0, "k_default": 0, "k_tight": 0,
-                                             "differ_phases_rad": []} for name, _ in steps})
+        (ra, ok_a), (rb, ok_b) = runs[rtol], runs[tight]
+        v = by_cell.setdefault(cell, {})
         for name, kind in steps:
-            a, b = (runs[rtol].get(step_column(name)), runs[tight].get(step_column(name)))
-            st = v[name]
+            if name not in ok_a or name not in ok_b:
+                continue
+            a, b = ra.get(step_column(name)), rb.get(step_column(name))
+            st = v.setdefault(name, {"same": 0, "n": 0, "k_default": 0, "k_tight": 0,
+                                     "differ_phases_rad": []})
             st["n"] += 1
             st["same"] += int(a == b)
             if a != b:
@@ -132,8 +174,9 @@ def _compare(members: dict, steps, rtol: float, tight: float) -> list[dict]:
             lo_t, hi_t = st["tight"]["ci95"]
             st["intervals_overlap"] = bool(lo_d <= hi_t and lo_t <= hi_d)
             st["agrees"] = st["same"] == st["n"] and st["intervals_overlap"]
-        out.append({"contact_angles_rad": {"endeffector": th_e, "substrate": th_s},
-                    "voltage_V": volts, "steps": v})
+        if v:
+            out.append({"contact_angles_rad": {"endeffector": th_e, "substrate": th_s},
+                        "voltage_V": volts, "steps": v})
     return out
 
 
@@ -163,7 +206,11 @@ def markdown(cell_list: list[dict], steps, conv: dict | None, command: str) -> s
     if conv is not None:
         lines += ["", f"Convergence: the same members at each rtol and at rtol "
                   f"{conv['rtol_tight']:g}: members with the same outcome (and the phases, rad, "
-                  "of those that differ), and both success intervals:", "",
+                  "of those that differ), and both success intervals:", ""]
+        notes = [f"- `{tab['path']}`: only {', '.join(tab['steps'])} compared (swept from "
+                 f"another version of the scene)" for tab in conv.get("tables", [])
+                 if len(tab["steps"]) < len(steps)]
+        lines += [*notes, *([""] if notes else []),
                   "| rtol | θ finger, θ substrate (rad) | V | step | same outcome | at rtol "
                   f"| at {conv['rtol_tight']:g} | intervals overlap |",
                   "|---|---|---|---|---|---|---|---|"]
@@ -213,11 +260,12 @@ def plot(cell_list: list[dict], steps, path: Path) -> None:
     plt.close(fig)
 
 
-def report(results: Path, out: Path, convergence_results: Path | list[Path] | None = None,
+def report(results: Path, out: Path, convergence_results=None,
            command: str = "micro-osc-sim pick-and-place") -> dict:
     """Write OUT/pick_and_place.{json,md,png}; returns the JSON's content."""
     cell_list, steps = cells(results)
-    conv = convergence(convergence_results) if convergence_results is not None else None
+    conv = (convergence(convergence_results, scene_sha256(results))
+            if convergence_results is not None else None)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     data = {"steps": [{"name": n, "kind": k} for n, k in steps], "cells": cell_list,

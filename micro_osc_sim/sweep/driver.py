@@ -21,7 +21,7 @@ from micro_osc_sim.files import describe, replace_own_text
 from micro_osc_sim.sweep import store
 from micro_osc_sim.sweep.executors import make_executor
 from micro_osc_sim.sweep.metrics import empty_metrics, metric_columns
-from micro_osc_sim.sweep.points import base_label, build_points
+from micro_osc_sim.sweep.points import base_label, base_scene_sha256, build_points
 from micro_osc_sim.sweep.runner import run_point, step_column
 from micro_osc_sim.sweep.spec import SweepSpec, load_spec
 
@@ -71,7 +71,8 @@ _SAME_EXPERIMENT = ("scene", "overrides", "duration", "mode", "approach_time", "
 
 def _refuse_other_spec(out: Path, spec: SweepSpec) -> None:
     """InputError if ``out`` holds the results of another spec (its sweep.json differs in
-    a key of _SAME_EXPERIMENT or in the axis keys), or a sweep.json that is not one."""
+    a key of _SAME_EXPERIMENT, in the axis keys or in the base scene's text, when recorded),
+    or a sweep.json that is not one."""
     from micro_osc_sim.errors import InputError
     from micro_osc_sim.parsing import loads_json
 
@@ -84,8 +85,10 @@ def _refuse_other_spec(out: Path, spec: SweepSpec) -> None:
     try:
         if f.stat().st_size > 64 << 20:
             raise ValueError("larger than 64 MB")
-        old = loads_json(f.read_text())["spec"]
+        record = loads_json(f.read_text())
+        old = record["spec"]
         old_axes = [a["key"] for a in old["axis"]]
+        old_sha = record.get("base_scene_sha256")  # absent in directories of older versions
     except (OSError, ValueError, KeyError, TypeError) as e:
         raise InputError(f"--out {out}: its sweep.json is damaged ({type(e).__name__}: "
                          f"{bounded(escaped(e), 200)}): refusing to write into it") from None
@@ -93,6 +96,9 @@ def _refuse_other_spec(out: Path, spec: SweepSpec) -> None:
     diff = [k for k in _SAME_EXPERIMENT if old.get(k) != new.get(k)]
     if old_axes != [a.key for a in spec.axis]:
         diff.append("axis keys")
+    if old_sha is not None and old_sha != base_scene_sha256(spec):
+        diff.append(f"the base scene's text ({spec.scene} has changed since: its rows would "
+                    f"be stale)")
     if diff:
         raise InputError(f"--out {out}: holds the results of another sweep (its sweep.json "
                          f"differs in {', '.join(diff)}): refusing to mix them; choose "
@@ -152,7 +158,8 @@ def run_sweep(spec: SweepSpec | str | Path, out: Path | None = None, workers: in
             if "rejected" not in cols:  # commands refused when applied (PlanarResult.row)
                 cols.append("rejected")
     replace_own_text(out / "sweep.json", json.dumps(
-        {"spec": spec.model_dump(mode="json"), "axes": param_keys, "points": len(points),
+        {"spec": spec.model_dump(mode="json"), "base_scene_sha256": base_scene_sha256(spec),
+         "axes": param_keys, "points": len(points),
          "point_ids": [p["id"] for p in points]}, indent=1))
     saved = store.read_rows(out)
     todo = [p for p in points if p["id"] not in saved]

@@ -93,3 +93,45 @@ def test_report_and_command_write_the_tables(tmp_path, capsys):
     assert main(["pick-and-place", str(tmp_path / "missing.parquet"),
                  "--out", str(tmp_path / "o3")]) != 0
     assert "no such file" in capsys.readouterr().err
+
+
+def _place_table(d, rows, sha):
+    d.mkdir(parents=True)
+    (d / "sweep.json").write_text(json.dumps({"spec": {"scene": "place_5v"},
+                                              **({"base_scene_sha256": sha} if sha else {})}))
+    cols = {k: [r[k] for r in rows] for k in rows[0]}
+    pq.write_table(pa.table(cols), d / "results.parquet")
+    return d / "results.parquet"
+
+
+def _place_row(phase, pick, place, rtol):
+    return {**_row(0.0, 5.0, phase, pick, rtol), "step_place": place, "step_remove": "removed"}
+
+
+def test_a_table_of_another_scene_version_is_compared_only_on_the_steps_named(tmp_path):
+    """Tables of two versions of a scene (the study's script changed after some step) are not
+    the same members: without the steps named the comparison is refused; with them only those
+    steps are compared. Here place differs at one phase between the versions: only pick is
+    comparable, and it agrees."""
+    new = _place_table(tmp_path / "new", [_place_row(p, "picked", "placed", 1e-6)
+                                          for p in PHASES], "a" * 64)
+    old = _place_table(tmp_path / "old", [_place_row(p, "picked", o, 1e-8) for p, o in
+                                          zip(PHASES, ["placed", "carried", "placed", "placed"],
+                                              strict=True)], None)
+    with pytest.raises(ValueError, match="another version of the scene.*name the steps"):
+        convergence([new, old], "a" * 64)
+    with pytest.raises(ValueError, match="'grip' is not a step of the scene"):
+        convergence([(new, None), (old, ["grip"])], "a" * 64)
+    conv = convergence([(new, None), (old, ["pick"])], "a" * 64)
+    (cell,) = conv["comparisons"][0]["cells"]
+    assert set(cell["steps"]) == {"pick"} and cell["steps"]["pick"]["agrees"]
+    assert [t["steps"] for t in conv["tables"]] == [["pick", "place", "remove"], ["pick"]]
+    # Without the filter the place step would have been judged as not converged.
+    whole = convergence([(new, None), (old, ["pick", "place", "remove"])], "a" * 64)
+    assert whole["comparisons"][0]["cells"][0]["steps"]["place"]["same"] == 3
+    # The command line: PATH:STEP,... and the report says which steps a table gave.
+    assert main(["pick-and-place", str(new), "--convergence", str(new), "--convergence",
+                 f"{old}:pick", "--out", str(tmp_path / "o")]) == 0
+    md = (tmp_path / "o" / "pick_and_place.md").read_text()
+    assert f"- `{old}`: only pick compared (swept from another version of the scene)" in md
+    assert "| 1e-06 | 0, 0 | 5 | pick | 4/4 |" in md and "| place |" not in md

@@ -295,3 +295,30 @@ def test_run_rerun_save_is_published_when_complete(tmp_path):
     assert main([*RUN, "--out", str(tmp_path / "r.mcap"), "--rerun", f"save:{rrd}"]) == 0
     assert rrd.stat().st_size > 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.mcap", "r.png", "view.rrd"]
+
+
+def test_sweep_into_a_dir_of_another_version_of_its_builtin_scene_is_refused(tmp_path, capsys,
+                                                                            monkeypatch):
+    """A built-in's point ids carry only its name: a resume after the built-in's file changed
+    would have kept the old rows as done. sweep.json records the base scene's text."""
+    import hashlib
+    from importlib import resources
+
+    import micro_osc_sim.sweep.driver as driver
+
+    _, out = _sweep_dir(tmp_path)
+    meta = json.loads((out / "sweep.json").read_text())
+    text = (resources.files("micro_osc_sim.scene") / "builtin" / "free_beam.toml").read_text()
+    assert meta["base_scene_sha256"] == hashlib.sha256(text.encode()).hexdigest()
+    before = (out / "results.parquet").read_bytes()
+    monkeypatch.setattr(driver, "base_scene_sha256", lambda spec: "0" * 64)
+    capsys.readouterr()
+    assert main(["sweep", str(tmp_path / "s.toml"), "--out", str(out), "--workers", "0"]) == 2
+    err = _one_error(capsys.readouterr().err)
+    assert "holds the results of another sweep" in err and "free_beam has changed" in err
+    assert (out / "results.parquet").read_bytes() == before
+    # A directory written before the record existed is resumed as before.
+    del meta["base_scene_sha256"]
+    (out / "sweep.json").write_text(json.dumps(meta))
+    monkeypatch.undo()
+    assert main(["sweep", str(tmp_path / "s.toml"), "--out", str(out), "--workers", "0"]) == 0
