@@ -59,6 +59,17 @@ def _rows(results: Path) -> list[dict]:
     return read_results(Path(results).parent).to_pylist()  # the sweep directory
 
 
+def _rtol_rows(results: Path) -> list[dict]:
+    """The table's rows, each with its solver.rtol: a table without that axis (the study
+    itself) ran at its scene's rtol (the spec's overrides applied)."""
+    rows = _rows(results)
+    if rows and any(RTOL not in r for r in rows):
+        spec = json.loads((Path(results).parent / "sweep.json").read_text())["spec"]
+        rtol = load_scene(spec["scene"], list(spec.get("overrides") or [])).solver.rtol
+        rows = [{RTOL: rtol, **r} for r in rows]
+    return rows
+
+
 def cells(results: Path) -> tuple[list[dict], list[tuple[str, str]]]:
     """Per (asymmetry, voltage): n members, failed runs, and per step the outcome counts and
     the success proportion with its Wilson 95 % interval."""
@@ -125,7 +136,7 @@ def convergence(results, reference_sha256: str | None = None) -> dict:
                              f"name the steps that are comparable: {tab}:{','.join(names)}")
         tables.append({"path": str(tab), "steps": [n for n in names if n in allowed],
                        "base_scene_sha256": sha})
-        rows += [(r, allowed) for r in _rows(tab)]
+        rows += [(r, allowed) for r in _rtol_rows(tab)]
     rtols = sorted({float(r[RTOL]) for r, _ in rows})
     if len(rtols) < 2:
         raise ValueError(f"{', '.join(str(t) for t, _ in items)}: convergence tables need two "

@@ -135,3 +135,16 @@ def test_a_table_of_another_scene_version_is_compared_only_on_the_steps_named(tm
     md = (tmp_path / "o" / "pick_and_place.md").read_text()
     assert f"- `{old}`: only pick compared (swept from another version of the scene)" in md
     assert "| 1e-06 | 0, 0 | 5 | pick | 4/4 |" in md and "| place |" not in md
+
+
+def test_a_table_without_a_tolerance_axis_is_at_its_scenes_rtol(tmp_path):
+    """The study's own table (no solver.rtol axis) is the default-rtol side of a comparison:
+    its rows ran at the scene's rtol, 1e-6, and only the tight members need running."""
+    study = [{k: v for k, v in _row(0.0, 20.0, p, o).items() if k != "solver.rtol"}
+             for p, o in zip(PHASES, ["picked", "dropped", "picked", "picked"], strict=True)]
+    tight = [_row(0.0, 20.0, p, o, 1e-8)
+             for p, o in zip(PHASES, ["picked", "picked", "picked", "picked"], strict=True)]
+    conv = convergence([_table(tmp_path / "s", study), _table(tmp_path / "t", tight)])
+    assert conv["rtol_tight"] == 1e-8 and [c["rtol"] for c in conv["comparisons"]] == [1e-6]
+    st = conv["comparisons"][0]["cells"][0]["steps"]["pick"]
+    assert (st["same"], st["differ_phases_rad"]) == (3, [1.5])
