@@ -69,16 +69,17 @@ _SAME_EXPERIMENT = ("scene", "overrides", "duration", "mode", "approach_time", "
                     "n_peaks", "metrics")
 
 
-def _refuse_other_spec(out: Path, spec: SweepSpec) -> None:
+def _refuse_other_spec(out: Path, spec: SweepSpec) -> bool | None:
     """InputError if ``out`` holds the results of another spec (its sweep.json differs in
     a key of _SAME_EXPERIMENT, in the axis keys or in the base scene's text, when recorded),
-    or a sweep.json that is not one."""
+    or a sweep.json that is not one. Returns whether the base scene's hash was recorded
+    (None: no sweep.json yet)."""
     from micro_osc_sim.errors import InputError
     from micro_osc_sim.parsing import loads_json
 
     f = out / "sweep.json"
     if not os.path.lexists(f):
-        return
+        return None
     if f.is_symlink() or not f.is_file():
         raise InputError(f"--out {out}: sweep.json is {describe(f)}, not a sweep's file: "
                          f"refusing to write into it")
@@ -103,6 +104,7 @@ def _refuse_other_spec(out: Path, spec: SweepSpec) -> None:
         raise InputError(f"--out {out}: holds the results of another sweep (its sweep.json "
                          f"differs in {', '.join(diff)}): refusing to mix them; choose "
                          f"another --out")
+    return old_sha is not None
 
 
 def _lost_row(point: dict, why: str) -> dict:
@@ -137,7 +139,9 @@ def run_sweep(spec: SweepSpec | str | Path, out: Path | None = None, workers: in
         raise InputError(f"--out {out}: a non-empty directory that is not a sweep's output "
                          f"(no sweep.json): refusing to write into it")
     base_label(spec)  # the base scene file read and checked (size, depth) before any write
-    _refuse_other_spec(out, spec)
+    if _refuse_other_spec(out, spec) is False:
+        log(f"warning: {out}/sweep.json records no base scene hash (written by an older "
+            f"version): if {spec.scene} has changed since, the rows it holds are stale")
     out.mkdir(parents=True, exist_ok=True)
     bag_dir = None
     if bags:

@@ -321,4 +321,6 @@ def test_sweep_into_a_dir_of_another_version_of_its_builtin_scene_is_refused(tmp
     del meta["base_scene_sha256"]
     (out / "sweep.json").write_text(json.dumps(meta))
     monkeypatch.undo()
+    capsys.readouterr()
     assert main(["sweep", str(tmp_path / "s.toml"), "--out", str(out), "--workers", "0"]) == 0
+    assert "records no base scene hash" in capsys.readouterr().out
