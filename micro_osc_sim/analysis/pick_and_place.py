@@ -141,14 +141,16 @@ def convergence(results, reference_sha256: str | None = None) -> dict:
     if len(rtols) < 2:
         raise ValueError(f"{', '.join(str(t) for t, _ in items)}: convergence tables need two "
                          f"or more solver.rtol values in all, found {rtols}")
-    members: dict[tuple, dict] = defaultdict(dict)
+    # member -> rtol -> [(row, the steps it gives)]: a member may come from two tables at one
+    # rtol (the study's and an older table's) if they give different steps.
+    members: dict[tuple, dict] = defaultdict(lambda: defaultdict(list))
     for r, allowed in rows:
-        m = members[(_cell_key(r), float(r["drive.phase"]))]
-        if float(r[RTOL]) in m:
+        at = members[(_cell_key(r), float(r["drive.phase"]))][float(r[RTOL])]
+        if any(allowed & other for _, other in at):
             raise ValueError(f"the member (θ finger, θ substrate rad, V) = {_cell_key(r)}, "
                              f"drive.phase = {r['drive.phase']} rad is in the convergence "
                              f"tables twice at rtol {r[RTOL]}")
-        m[float(r[RTOL])] = (r, allowed)
+        at.append((r, allowed))
     tight = rtols[0]
     comps = [{"rtol": rt, "cells": _compare(members, steps, rt, tight)}
              for rt in reversed(rtols[1:])]
@@ -162,10 +164,11 @@ def _compare(members: dict, steps, rtol: float, tight: float) -> list[dict]:
     for (cell, phase), runs in sorted(members.items()):
         if rtol not in runs or tight not in runs:
             continue
-        (ra, ok_a), (rb, ok_b) = runs[rtol], runs[tight]
         v = by_cell.setdefault(cell, {})
         for name, kind in steps:
-            if name not in ok_a or name not in ok_b:
+            ra = next((r for r, ok in runs[rtol] if name in ok), None)
+            rb = next((r for r, ok in runs[tight] if name in ok), None)
+            if ra is None or rb is None:
                 continue
             a, b = ra.get(step_column(name)), rb.get(step_column(name))
             st = v.setdefault(name, {"same": 0, "n": 0, "k_default": 0, "k_tight": 0,

@@ -129,6 +129,15 @@ def test_a_table_of_another_scene_version_is_compared_only_on_the_steps_named(tm
     # Without the filter the place step would have been judged as not converged.
     whole = convergence([(new, None), (old, ["pick", "place", "remove"])], "a" * 64)
     assert whole["comparisons"][0]["cells"][0]["steps"]["place"]["same"] == 3
+    # One member from two tables at one rtol: allowed when they give different steps (the
+    # study's release, an older table's pick), refused when a step would come twice.
+    older = _place_table(tmp_path / "older", [_place_row(p, "picked", "placed", 1e-6)
+                                              for p in PHASES], None)
+    both = convergence([(older, ["pick"]), (new, ["place"]), (old, ["pick", "place"])],
+                       "a" * 64)
+    assert set(both["comparisons"][0]["cells"][0]["steps"]) == {"pick", "place"}
+    with pytest.raises(ValueError, match="in the convergence tables twice"):
+        convergence([(older, ["pick"]), (new, None), (old, ["pick"])], "a" * 64)
     # The command line: PATH:STEP,... and the report says which steps a table gave.
     assert main(["pick-and-place", str(new), "--convergence", str(new), "--convergence",
                  f"{old}:pick", "--out", str(tmp_path / "o")]) == 0
