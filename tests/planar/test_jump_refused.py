@@ -104,3 +104,29 @@ def test_the_node_rejects_a_jump_into_the_sphere_naming_the_topic(finger):
     assert tuple(float(v) for v in stage.state(ses.sim.t)[0]) == before
     ses.advance_to(4e-4)  # the session goes on
     assert ses.sim.t == pytest.approx(4e-4)
+
+
+def test_a_scripted_jump_into_the_sphere_is_rejected_on_the_command_path_when_due():
+    """The node's and `run`'s path (``simulate_session``): the scene's command falls due,
+    is refused when applied (the deflection then decides), and the rejection goes out as a
+    message naming the topic; the run goes on."""
+    from micro_osc_sim.session import simulate_session
+
+    scene = load_scene("pick_5v", overrides=["duration=0.0012"])
+    z = R0 + HALF_WIDTH - DEEP
+    jump = Command(t=0.001, support=ApproachCommand(z=z, max_speed=math.inf))
+    scene = scene.model_copy(update={"commands": [*scene.commands, jump],
+                                     "plane": scene.plane.model_copy(update={"steps": []})})
+
+    class Sink:
+        messages: list = []
+
+        def write_message(self, topic, fields, t_ns):
+            self.messages.append((topic, repr(fields), t_ns))
+
+    ses = PlanarSession(scene)
+    sink = Sink()
+    simulate_session(ses, sink, scene.duration)
+    hits = [m for m in sink.messages if "rejected support/stage/approach at t = 0.001" in m[1]]
+    assert hits and all("into the sphere" in m[1] for m in hits), sink.messages[-5:]
+    assert ses.sim.t == pytest.approx(0.0012)

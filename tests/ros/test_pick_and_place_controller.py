@@ -6,6 +6,7 @@ support/stage/move goals too (slow). Asserts on simulation time only."""
 from __future__ import annotations
 
 import importlib.util
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -38,11 +39,16 @@ def test_pick_and_place_controller_reports_every_step_as_run_planar(sim_domain, 
                                                                      support_action):
     from rclpy.executors import SingleThreadedExecutor
 
-    from micro_osc_sim.planar.run import run_planar
-    from micro_osc_sim.scene.load import load_scene
     from micro_osc_sim.testing import SimClient
 
     pc = _example()
+    # The reference, run_planar on the same scene, in its own process beside the node's run
+    # (the controller mostly waits): the test's wall time is the longer of the two, not both.
+    ref_proc = subprocess.Popen(
+        [sys.executable, "-c", "import json; from micro_osc_sim.planar.run import run_planar; "
+         "from micro_osc_sim.scene.load import load_scene; "
+         "print(json.dumps(run_planar(load_scene('pick_and_place')).outcomes()))"],
+        stdout=subprocess.PIPE, text=True, cwd=ROOT)
     log = open(tmp_path / "node.log", "w+")  # noqa: SIM115
     node_proc = subprocess.Popen(
         [sys.executable, "-m", "micro_osc_sim.cli", "node", "--scene", "pick_and_place",
@@ -56,6 +62,9 @@ def test_pick_and_place_controller_reports_every_step_as_run_planar(sim_domain, 
     try:
         client = SimClient(context, ex, name="pick_and_place_controller", lockstep=True)
         out = pc.PickAndPlaceController(client, support_action=support_action).run()
+    except BaseException:
+        ref_proc.kill()
+        raise
     finally:
         if client is not None:
             client.close()
@@ -75,5 +84,7 @@ def test_pick_and_place_controller_reports_every_step_as_run_planar(sim_domain, 
     for s, (_, _, t) in zip(out["steps"], pc.STEPS, strict=True):
         assert s["t_s"] == pytest.approx(t, abs=1e-9), s
     assert out["sim_time_s"] == pytest.approx(pc.END, abs=1e-9)
-    reference = run_planar(load_scene("pick_and_place")).outcomes()
+    stdout, _ = ref_proc.communicate(timeout=600)
+    assert ref_proc.returncode == 0, stdout
+    reference = json.loads(stdout.strip().splitlines()[-1])
     assert out["outcomes"] == reference, (out, reference)
