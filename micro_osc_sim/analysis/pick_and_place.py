@@ -154,7 +154,8 @@ def convergence(results, reference_sha256: str | None = None) -> dict:
     tight = rtols[0]
     comps = [{"rtol": rt, "cells": _compare(members, steps, rt, tight)}
              for rt in reversed(rtols[1:])]
-    return {"rtol_tight": tight, "comparisons": comps, "tables": tables}
+    return {"rtol_tight": tight, "comparisons": comps, "tables": tables,
+            "reference_sha256": ref}
 
 
 def _compare(members: dict, steps, rtol: float, tight: float) -> list[dict]:
@@ -221,9 +222,11 @@ def markdown(cell_list: list[dict], steps, conv: dict | None, command: str) -> s
         lines += ["", f"Convergence: the same members at each rtol and at rtol "
                   f"{conv['rtol_tight']:g}: members with the same outcome (and the phases, rad, "
                   "of those that differ), and both success intervals:", ""]
-        notes = [f"- `{tab['path']}`: only {', '.join(tab['steps'])} compared (swept from "
-                 f"another version of the scene)" for tab in conv.get("tables", [])
-                 if len(tab["steps"]) < len(steps)]
+        ref = conv.get("reference_sha256")
+        notes = [f"- `{tab['path']}`: only {', '.join(tab['steps'])} compared"
+                 + (" (swept from another version of the scene)"
+                    if tab["base_scene_sha256"] != ref else "")
+                 for tab in conv.get("tables", []) if len(tab["steps"]) < len(steps)]
         lines += [*notes, *([""] if notes else []),
                   "| rtol | θ finger, θ substrate (rad) | V | step | same outcome | at rtol "
                   f"| at {conv['rtol_tight']:g} | intervals overlap |",
