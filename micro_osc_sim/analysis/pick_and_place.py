@@ -33,9 +33,21 @@ ASYM = ("endeffector.contact_angle", "substrate.contact_angle")
 RTOL = "solver.rtol"
 
 
+def _record(results: Path) -> dict:
+    """The sweep's own record (sweep.json beside its table); ValueError naming the file if
+    it is missing or damaged."""
+    f = Path(results).parent / "sweep.json"
+    try:
+        rec = json.loads(f.read_text())
+        rec["spec"]["scene"]
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise ValueError(f"{f}: not a sweep's record ({type(e).__name__}: {e})") from None
+    return rec
+
+
 def _steps_of(results: Path) -> list[tuple[str, str]]:
     """(name, kind) of the swept scene's steps, from the sweep's own record (sweep.json)."""
-    spec = json.loads((Path(results).parent / "sweep.json").read_text())["spec"]
+    spec = _record(results)["spec"]
     scene = load_scene(spec["scene"])
     return [(s.name, s.kind) for s in scene.plane.steps]
 
@@ -43,7 +55,7 @@ def _steps_of(results: Path) -> list[tuple[str, str]]:
 def scene_sha256(results: Path) -> str | None:
     """The base scene's SHA-256 a sweep recorded in its sweep.json (None for a sweep of an
     older version, which did not record it)."""
-    return json.loads((Path(results).parent / "sweep.json").read_text()).get("base_scene_sha256")
+    return _record(results).get("base_scene_sha256")
 
 
 def table_arg(text: str) -> tuple[Path, list[str] | None]:
@@ -64,7 +76,7 @@ def _rtol_rows(results: Path) -> list[dict]:
     itself) ran at its scene's rtol (the spec's overrides applied)."""
     rows = _rows(results)
     if rows and any(RTOL not in r for r in rows):
-        spec = json.loads((Path(results).parent / "sweep.json").read_text())["spec"]
+        spec = _record(results)["spec"]
         rtol = load_scene(spec["scene"], list(spec.get("overrides") or [])).solver.rtol
         rows = [{RTOL: rtol, **r} for r in rows]
     return rows
@@ -128,7 +140,7 @@ def convergence(results, reference_sha256: str | None = None) -> dict:
                 raise ValueError(f"{tab}: step {bad[0]!r} is not a step of the scene "
                                  f"({', '.join(names)})")
             allowed = set(only)
-        elif sha == ref:
+        elif sha is not None and sha == ref:
             allowed = set(names)
         else:
             raise ValueError(f"{tab}: swept from another version of the scene (base scene "

@@ -139,7 +139,10 @@ def run_sweep(spec: SweepSpec | str | Path, out: Path | None = None, workers: in
         raise InputError(f"--out {out}: a non-empty directory that is not a sweep's output "
                          f"(no sweep.json): refusing to write into it")
     base_label(spec)  # the base scene file read and checked (size, depth) before any write
-    if _refuse_other_spec(out, spec) is False:
+    # A directory written before the hash was recorded keeps no hash (it is not blessed by a
+    # resume): every later resume warns again.
+    unrecorded = _refuse_other_spec(out, spec) is False
+    if unrecorded:
         log(f"warning: {out}/sweep.json records no base scene hash (written by an older "
             f"version): if {spec.scene} has changed since, the rows it holds are stale")
     out.mkdir(parents=True, exist_ok=True)
@@ -162,7 +165,8 @@ def run_sweep(spec: SweepSpec | str | Path, out: Path | None = None, workers: in
             if "rejected" not in cols:  # commands refused when applied (PlanarResult.row)
                 cols.append("rejected")
     replace_own_text(out / "sweep.json", json.dumps(
-        {"spec": spec.model_dump(mode="json"), "base_scene_sha256": base_scene_sha256(spec),
+        {"spec": spec.model_dump(mode="json"),
+         **({} if unrecorded else {"base_scene_sha256": base_scene_sha256(spec)}),
          "axes": param_keys, "points": len(points),
          "point_ids": [p["id"] for p in points]}, indent=1))
     saved = store.read_rows(out)

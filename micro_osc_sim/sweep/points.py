@@ -55,20 +55,15 @@ def base_label(spec: SweepSpec) -> str:
 
 
 def base_scene_sha256(spec: SweepSpec) -> str:
-    """SHA-256 of the base scene's text (a built-in's file or the spec's file): recorded in
-    sweep.json so a resume into a directory written from another version of the scene is
-    refused (a built-in's point ids carry only its name) and tables of different scene
-    versions are not compared as the same members (``analysis.pick_and_place``)."""
-    from micro_osc_sim.scene.load import read_scene_source
+    """SHA-256 of the base scene as loaded (every field, defaults included; its comments and
+    layout do not count): recorded in sweep.json so a resume into a directory swept from
+    another version of the scene is refused (a built-in's point ids carry only its name) and
+    tables of different scene versions are not compared as the same members
+    (``analysis.pick_and_place``)."""
+    from micro_osc_sim.scene.load import load_scene
 
-    if spec.scene in builtin_names():
-        from importlib import resources
-
-        text = (resources.files("micro_osc_sim.scene") / "builtin"
-                / f"{spec.scene}.toml").read_text(encoding="utf-8")
-    else:
-        text = read_scene_source(spec.scene)
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+    scene = load_scene(spec.scene).model_dump(mode="python")
+    return hashlib.sha256(repr(scene).encode("utf-8")).hexdigest()
 
 
 def canonical_overrides(spec: SweepSpec, params: dict) -> list[str]:

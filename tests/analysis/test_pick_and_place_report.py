@@ -17,9 +17,13 @@ from micro_osc_sim.cli import main
 PHASES = (0.5, 1.5, 2.5, 3.5)
 
 
-def _table(d, rows):
+SHA = "5" * 64  # the hand-made tables' base scene hash: all of one scene version
+
+
+def _table(d, rows, sha=SHA):
     d.mkdir(parents=True)
-    (d / "sweep.json").write_text(json.dumps({"spec": {"scene": "pick_5v"}}))
+    (d / "sweep.json").write_text(json.dumps({"spec": {"scene": "pick_5v"},
+                                              **({"base_scene_sha256": sha} if sha else {})}))
     cols = {k: [r[k] for r in rows] for k in rows[0]}
     pq.write_table(pa.table(cols), d / "results.parquet")
     return d / "results.parquet"
@@ -120,6 +124,15 @@ def test_a_table_of_another_scene_version_is_compared_only_on_the_steps_named(tm
                                               strict=True)], None)
     with pytest.raises(ValueError, match="another version of the scene.*name the steps"):
         convergence([new, old], "a" * 64)
+    # Two tables neither of which recorded a hash: their versions are unknown, so refused too.
+    with pytest.raises(ValueError, match="not recorded.*name the steps"):
+        convergence([old, _place_table(tmp_path / "old2", [_place_row(p, "picked", "placed",
+                                                                       1e-6) for p in PHASES],
+                                       None)])
+    # A table without its sweep.json: one message naming the file.
+    (tmp_path / "old2" / "sweep.json").unlink()
+    with pytest.raises(ValueError, match="old2/sweep.json: not a sweep's record"):
+        convergence([(new, None), (tmp_path / "old2" / "results.parquet", ["pick"])], "a" * 64)
     with pytest.raises(ValueError, match="'grip' is not a step of the scene"):
         convergence([(new, None), (old, ["grip"])], "a" * 64)
     conv = convergence([(new, None), (old, ["pick"])], "a" * 64)

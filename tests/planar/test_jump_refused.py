@@ -119,7 +119,8 @@ def test_a_scripted_jump_into_the_sphere_is_rejected_on_the_command_path_when_du
                                      "plane": scene.plane.model_copy(update={"steps": []})})
 
     class Sink:
-        messages: list = []
+        def __init__(self):
+            self.messages = []
 
         def write_message(self, topic, fields, t_ns):
             self.messages.append((topic, repr(fields), t_ns))
@@ -129,4 +130,28 @@ def test_a_scripted_jump_into_the_sphere_is_rejected_on_the_command_path_when_du
     simulate_session(ses, sink, scene.duration)
     hits = [m for m in sink.messages if "rejected support/stage/approach at t = 0.001" in m[1]]
     assert hits and all("into the sphere" in m[1] for m in hits), sink.messages[-5:]
+    # Sent once at the command's time (later /diagnostics carry it as the last rejection).
+    at = [m[0] for m in hits if m[2] == 1_000_000]
+    assert at == ["/diagnostics"], [(m[0], m[2]) for m in hits]
     assert ses.sim.t == pytest.approx(0.0012)
+
+
+def test_in_contact_a_jump_that_lessens_the_overlap_is_applied_and_one_that_deepens_it_not():
+    from micro_osc_sim.planar.equations import C_G
+
+    sim = _sim()
+    fi = sim.model.finger_index(PUSHER)
+    k = sim.model.contact_names.index("eo")
+    y = float(sim.stages[fi].state(sim.t)[0][1])
+    sim.move_stage(PUSHER, (0.0, y, -(R0 + HALF_WIDTH) + 2e-6), 1e-2)  # into contact
+    while sim.rows_at(sim.t, sim.x)[k, C_G] >= 0.0:
+        assert sim.t < 0.04, "the pushing finger never reached the sphere"
+        sim.advance(sim.t + 2e-4)
+    g0 = float(sim.rows_at(sim.t, sim.x)[k, C_G])
+    z = float(sim.stages[fi].state(sim.t)[0][2])
+    sim.move_stage(PUSHER, (0.0, y, z + 0.5 * g0), math.inf)  # out by half the overlap
+    g1 = float(sim.rows_at(sim.t, sim.x)[k, C_G])
+    assert g0 < g1 < 0.0, (g0, g1)
+    with pytest.raises(StageJumpRefused, match="into the sphere"):
+        sim.move_stage(PUSHER, (0.0, y, z + 0.5 * g0 + 1e-6), math.inf)  # 1 um deeper
+    assert float(sim.stages[fi].state(sim.t)[0][2]) == pytest.approx(z + 0.5 * g0)

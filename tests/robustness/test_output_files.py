@@ -302,14 +302,17 @@ def test_sweep_into_a_dir_of_another_version_of_its_builtin_scene_is_refused(tmp
     """A built-in's point ids carry only its name: a resume after the built-in's file changed
     would have kept the old rows as done. sweep.json records the base scene's text."""
     import hashlib
-    from importlib import resources
 
     import micro_osc_sim.sweep.driver as driver
+    from micro_osc_sim.scene.load import load_scene
 
     _, out = _sweep_dir(tmp_path)
     meta = json.loads((out / "sweep.json").read_text())
-    text = (resources.files("micro_osc_sim.scene") / "builtin" / "free_beam.toml").read_text()
-    assert meta["base_scene_sha256"] == hashlib.sha256(text.encode()).hexdigest()
+    scene = load_scene("free_beam").model_dump(mode="python")
+    assert meta["base_scene_sha256"] == hashlib.sha256(repr(scene).encode()).hexdigest()
+    # A change of any value changes it (a comment does not: the scene as loaded is hashed).
+    other = load_scene("free_beam", ["drive.amplitude=6.0"]).model_dump(mode="python")
+    assert hashlib.sha256(repr(other).encode()).hexdigest() != meta["base_scene_sha256"]
     before = (out / "results.parquet").read_bytes()
     monkeypatch.setattr(driver, "base_scene_sha256", lambda spec: "0" * 64)
     capsys.readouterr()
@@ -321,6 +324,8 @@ def test_sweep_into_a_dir_of_another_version_of_its_builtin_scene_is_refused(tmp
     del meta["base_scene_sha256"]
     (out / "sweep.json").write_text(json.dumps(meta))
     monkeypatch.undo()
-    capsys.readouterr()
-    assert main(["sweep", str(tmp_path / "s.toml"), "--out", str(out), "--workers", "0"]) == 0
-    assert "records no base scene hash" in capsys.readouterr().out
+    for _ in range(2):  # and it is not blessed by the resume: the next one warns again
+        capsys.readouterr()
+        assert main(["sweep", str(tmp_path / "s.toml"), "--out", str(out), "--workers", "0"]) == 0
+        assert "records no base scene hash" in capsys.readouterr().out
+        assert "base_scene_sha256" not in json.loads((out / "sweep.json").read_text())
