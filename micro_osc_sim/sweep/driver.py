@@ -71,7 +71,7 @@ _SAME_EXPERIMENT = ("scene", "overrides", "duration", "mode", "approach_time", "
 
 def _refuse_other_spec(out: Path, spec: SweepSpec) -> bool | None:
     """InputError if ``out`` holds the results of another spec (its sweep.json differs in
-    a key of _SAME_EXPERIMENT, in the axis keys or in the base scene's text, when recorded),
+    a key of _SAME_EXPERIMENT, in the axis keys or in the base scene as loaded, when recorded),
     or a sweep.json that is not one. Returns whether the base scene's hash was recorded
     (None: no sweep.json yet)."""
     from micro_osc_sim.errors import InputError
@@ -98,7 +98,7 @@ def _refuse_other_spec(out: Path, spec: SweepSpec) -> bool | None:
     if old_axes != [a.key for a in spec.axis]:
         diff.append("axis keys")
     if old_sha is not None and old_sha != base_scene_sha256(spec):
-        diff.append(f"the base scene's text ({spec.scene} has changed since: its rows would "
+        diff.append(f"the base scene ({spec.scene} has changed since: its rows would "
                     f"be stale)")
     if diff:
         raise InputError(f"--out {out}: holds the results of another sweep (its sweep.json "
