@@ -539,10 +539,16 @@ class SimSession:
             text = rejection_text(name, t, message_field_text(late[0].detail.get("reason", "")))
             return CommandResult(False, t, text,
                                  self.out.command(topic, fields, t, self.health, text))
-        until = (None if isinstance(action, DriveCommand) else
-                 max(t, float(self.sim.stage.stop_time())))
         return CommandResult(True, t, f"{name} accepted at t = {t:.9g} s",
-                             self.out.command(topic, fields, t, self.health), action, until)
+                             self.out.command(topic, fields, t, self.health), action,
+                             self._until(action, t))
+
+    def _until(self, action, t: float) -> float | None:
+        """When the stage an accepted ``action`` moves or stops comes to rest (s; None for a
+        drive command)."""
+        if isinstance(action, DriveCommand):
+            return None
+        return max(t, float(self.sim.stage.stop_time()))
 
     def zero_laser(self) -> CommandResult:
         """Latch the laser's zero reference at the current simulation time (next advance)."""

@@ -55,9 +55,7 @@ from micro_osc_sim.outputs import (
     approach_fields,
     drive_fields,
     header,
-    message_field_text,
     message_target,
-    rejection_text,
     to_ns,
 )
 from micro_osc_sim.planar.build import PUSHER, SUPPORT, build_planar
@@ -272,9 +270,8 @@ class PlanarSim:
             try:
                 p.move_stage(finger, self.target(stage, a), a.max_speed)
             except StageJumpRefused as e:  # checked when applied: it depends on the deflection
-                why = str(e).split(": ", 1)[-1]
                 self._pending_events.append(Event(self.t, "rejected", {
-                    "reason": f"approach: {why}",
+                    "reason": f"approach: {e.reason}",
                     "topic": "support/stage/approach" if support else "stage/approach"}))
                 return
             self._pending_events.append(Event(self.t, "support" if support else "approach", {}))
@@ -434,7 +431,6 @@ def planar_scripted_commands(scene) -> list[tuple[float, object]]:
 
 # The session: SimSession's command path on a PlanarSim.
 from micro_osc_sim.session import (  # noqa: E402
-    CommandResult,
     SimSession,
     limit_problem,
     simulate_session,
@@ -506,38 +502,11 @@ class PlanarSessionMixin:
         target = message_target((a.x, a.y, a.z), a.relative, pos)
         return topic, approach_fields(t, target, a.max_speed, a.relative)
 
-    def command(self, action) -> CommandResult:
-        from micro_osc_sim.commands import drive_off
-
-        if isinstance(action, DriveCommand) and not action.enabled:
-            action = drive_off(self.sim.drive)
-        topic, fields = self._fields(action)
-        name = topic[1:]
-        t = self.sim.t
-        reason = self._problem(action)
-        if reason is not None:
-            text = rejection_text(name, t, reason)
-            return CommandResult(False, t, text,
-                                 self.out.command(topic, fields, t, self.health, text))
-        self.sim.submit(action)
-        applied = self.sim.advance(self.sim.t)
-        self._held.append(applied)
-        late = [e for e in applied.events if e.kind == "rejected"]
-        if late:  # refused when applied (an instantaneous move into the sphere)
-            text = rejection_text(name, t, message_field_text(late[0].detail.get("reason", "")))
-            return CommandResult(False, t, text,
-                                 self.out.command(topic, fields, t, self.health, text))
-        until = None
-        if isinstance(action, (ApproachCommand, StopStage)):
-            until = max(t, float(self.sim.stage.stop_time()))
-        elif isinstance(action, (SupportMove, StopSupport)):
-            until = max(t, float(self.sim.support_stage.stop_time()))
-        return CommandResult(True, t, f"{name} accepted at t = {t:.9g} s",
-                             self.out.command(topic, fields, t, self.health), action, until)
-
-    def advance_to(self, t_end: float):
-        out = SimSession.advance_to(self, t_end)
-        return out
+    def _until(self, action, t: float) -> float | None:
+        """SimSession's hook: the support finger's commands wait for its own stage."""
+        if isinstance(action, (SupportMove, StopSupport)):
+            return max(t, float(self.sim.support_stage.stop_time()))
+        return SimSession._until(self, action, t)
 
     @staticmethod
     def _concat_samples(blocks):
