@@ -100,7 +100,12 @@ CHATTER_WINDOW = 1e-9
 
 
 class StageJumpRefused(ValueError):
-    """An instantaneous stage move refused because it would put a finger into the sphere."""
+    """An instantaneous stage move refused because it would put a finger into the sphere:
+    ``finger`` and ``reason`` (``PlanarSimulator.jump_overlap``)."""
+
+    def __init__(self, finger: str, reason: str):
+        super().__init__(f"{finger} stage: {reason}")
+        self.finger, self.reason = finger, reason
 
 
 @dataclass
@@ -211,7 +216,7 @@ class PlanarSimulator:
             why = self.jump_overlap(fi, target)
             if why:  # the stage stays; the refusal is an event of the run
                 self.events.append(PlanarEvent(self.t, finger, "rejected", "jump", why))
-                raise StageJumpRefused(f"{finger} stage: {why}")
+                raise StageJumpRefused(finger, why)
         st.command(self.t, target, float(max_speed))
 
     def jump_overlap(self, fi: int, target: tuple) -> str | None:
@@ -226,14 +231,10 @@ class PlanarSimulator:
         if not ks:
             return None
         before = self.rows_at(self.t, self.x)[:, C_G]
-        keep = self.stages[fi]
-        trial = copy.deepcopy(keep)
+        trial = copy.deepcopy(self.stages[fi])  # the stage's own rule of where a jump ends
         trial.command(self.t, target, math.inf)
-        self.stages[fi] = trial
-        try:
-            after = self.rows_at(self.t, self.x)[:, C_G]
-        finally:
-            self.stages[fi] = keep
+        stages = [trial if i == fi else st for i, st in enumerate(self.stages)]
+        after = self.rows_at(self.t, self.x, self._inputs(self.t, stages))[:, C_G]
         for k in ks:
             if after[k] < 0.0 and after[k] < before[k]:
                 return (f"an instantaneous move to {target} m would put the finger "
@@ -258,10 +259,13 @@ class PlanarSimulator:
         """Zero the laser meter at its current reading (the VL10 reads relative displacement)."""
         self.laser_zero = self.laser_y(self.t, self.x, self._inputs(self.t))
 
-    def _inputs(self, t0: float) -> np.ndarray:
+    def _inputs(self, t0: float, stages: list | None = None) -> np.ndarray:
+        """The fingers' input rows at t0 (s) from their stages (``stages``, else the
+        simulator's) and drives."""
         m = self.model
         inp = np.zeros((len(m.fingers), N_INPUT))
-        for fi, (f, st, dr) in enumerate(zip(m.fingers, self.stages, self.drives, strict=True)):
+        stages = self.stages if stages is None else stages
+        for fi, (f, st, dr) in enumerate(zip(m.fingers, stages, self.drives, strict=True)):
             pos, vel, acc = st.state(t0)
             row = inp[fi]
             row[U_T0] = t0

@@ -69,11 +69,11 @@ _SAME_EXPERIMENT = ("scene", "overrides", "duration", "mode", "approach_time", "
                     "n_peaks", "metrics")
 
 
-def _refuse_other_spec(out: Path, spec: SweepSpec) -> bool | None:
+def _refuse_other_spec(out: Path, spec: SweepSpec, scene_sha256: str) -> bool | None:
     """InputError if ``out`` holds the results of another spec (its sweep.json differs in
-    a key of _SAME_EXPERIMENT, in the axis keys or in the base scene as loaded, when recorded),
-    or a sweep.json that is not one. Returns whether the base scene's hash was recorded
-    (None: no sweep.json yet)."""
+    a key of _SAME_EXPERIMENT, in the axis keys or, when recorded, in the base scene's hash
+    (``scene_sha256``, ``points.base_scene_sha256``), or a sweep.json that is not one.
+    Returns whether the base scene's hash was recorded (None: no sweep.json yet)."""
     from micro_osc_sim.errors import InputError
     from micro_osc_sim.parsing import loads_json
 
@@ -97,7 +97,7 @@ def _refuse_other_spec(out: Path, spec: SweepSpec) -> bool | None:
     diff = [k for k in _SAME_EXPERIMENT if old.get(k) != new.get(k)]
     if old_axes != [a.key for a in spec.axis]:
         diff.append("axis keys")
-    if old_sha is not None and old_sha != base_scene_sha256(spec):
+    if old_sha is not None and old_sha != scene_sha256:
         diff.append(f"the base scene ({spec.scene} has changed since: its rows would "
                     f"be stale)")
     if diff:
@@ -141,7 +141,8 @@ def run_sweep(spec: SweepSpec | str | Path, out: Path | None = None, workers: in
     base_label(spec)  # the base scene file read and checked (size, depth) before any write
     # A directory written before the hash was recorded keeps no hash (it is not blessed by a
     # resume): every later resume warns again.
-    unrecorded = _refuse_other_spec(out, spec) is False
+    scene_sha = base_scene_sha256(spec)
+    unrecorded = _refuse_other_spec(out, spec, scene_sha) is False
     if unrecorded:
         log(f"warning: {out}/sweep.json records no base scene hash (written by an older "
             f"version): if {spec.scene} has changed since, the rows it holds are stale")
@@ -166,7 +167,7 @@ def run_sweep(spec: SweepSpec | str | Path, out: Path | None = None, workers: in
                 cols.append("rejected")
     replace_own_text(out / "sweep.json", json.dumps(
         {"spec": spec.model_dump(mode="json"),
-         **({} if unrecorded else {"base_scene_sha256": base_scene_sha256(spec)}),
+         **({} if unrecorded else {"base_scene_sha256": scene_sha}),
          "axes": param_keys, "points": len(points),
          "point_ids": [p["id"] for p in points]}, indent=1))
     saved = store.read_rows(out)
