@@ -25,13 +25,26 @@ HALF_WIDTH = 1.5e-3  # m: half the strip's width (its side face is at centre z +
 DEEP = 7e-6  # m: how far past touch the refused jumps aim
 
 
-def _sim(t: float = 2e-4):
-    scene = load_scene("pick_5v")
+def _sim(t: float = 2e-4, overrides=()):
+    scene = load_scene("pick_5v", overrides=list(overrides))
     setup = build_planar(scene)
     sim = PlanarSimulator(setup.model, setup.x0, setup.ist0,
                           dt_sample=1.0 / scene.laser.sample_rate)
     sim.advance(t)
     return sim
+
+
+def test_a_jump_into_a_sphere_at_rest_reports_the_side_faces_closed_form_gap():
+    """Drive off, everything at rest: no deflection, so the refused jump's gap is geometry
+    alone, (z_o - r0) - (z_stage + w/2) = -DEEP."""
+    sim = _sim(overrides=["drive.amplitude=0.0"])
+    fi = sim.model.finger_index(PUSHER)
+    pos = sim.stages[fi].state(sim.t)[0]
+    assert sim.finger_points(sim.t)[fi] == pytest.approx([pos[2], pos[1]], abs=1e-15)
+    with pytest.raises(StageJumpRefused) as err:
+        sim.move_stage(PUSHER, (0.0, float(pos[1]), -(R0 + HALF_WIDTH) + DEEP), math.inf)
+    got = float(err.value.reason.split("gap ")[1].split(" m")[0])  # printed to 3 digits
+    assert got == pytest.approx(-DEEP, rel=5e-3)
 
 
 def test_a_jump_into_the_sphere_is_refused_and_the_stage_stays():
@@ -47,8 +60,9 @@ def test_a_jump_into_the_sphere_is_refused_and_the_stage_stays():
     assert tuple(float(v) for v in sim.stages[fi].state(sim.t)[0]) == before
     ev = sim.events[n_events:]
     assert [(e.what, e.contact) for e in ev] == [("rejected", PUSHER)]
-    # The reported gap against the closed form: the sphere's left side minus the side face,
-    # the finger's lateral deflection at this instant included.
+    # Drive on: the reported gap includes the finger's lateral deflection at this instant
+    # (the modal sum of finger_points, the routine the contact rows use too: a consistency
+    # check; the closed form is the drive-off test above).
     dz = sim.finger_points(sim.t)[fi, 0] - before[2]
     z_o = float(sim.x[0])
     expected = (z_o - R0) - (target[2] + HALF_WIDTH + dz)
