@@ -30,7 +30,8 @@ def test_g_reaches_the_top_by_an_approach_not_a_jump():
     entries = [e for e in res.sim.events if e.t > T_G and e.contact == "eo"
                and e.what == "interface" and e.new == "CONTACT"]
     assert entries, "the pushing finger never reached the top in (g)"
-    assert 0.0 < entries[0].v_imp < 0.01, entries[0]  # measured 3.0 mm/s
+    # 2.99 mm/s, -51.1 nm: bench/planar_states.py --volts 5 --window 0.0566 0.0665
+    assert 0.0 < entries[0].v_imp < 0.01, entries[0]
     assert T_G + 5e-3 < entries[0].t < T_DRIVE, entries[0]
     # The deepest eo overlap of (g): an elastic indentation, far from the old 2.3 um.
-    assert np.min(g) > -1e-7, np.min(g)  # measured -51 nm
+    assert np.min(g) > -1e-7, np.min(g)
