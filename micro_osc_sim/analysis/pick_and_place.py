@@ -12,6 +12,9 @@ Wilson 95 % interval (``analysis.ensemble.proportion_ci``). A step whose run end
 (a simulation error) counts as failed and is reported. The convergence table (the same
 members at the default and at a much tighter tolerance) gives each step's per-member agreement
 and both intervals: the default is valid only where they agree.
+A perturbation table (``--perturbation``: members with their drive phase moved by offsets far
+below the solver's error, ``sweeps/pick_and_place_roundoff.toml``) tells whether a member that
+differs between tolerances has an outcome its scene decides at all.
 Writes OUT/pick_and_place.json (every cell, SI), OUT/pick_and_place.md (the tables) and
 OUT/pick_and_place.png (success against voltage, one panel per step).
 """
@@ -83,17 +86,18 @@ def _rtol_rows(results: Path) -> list[dict]:
 
 
 def cells(results: Path) -> tuple[list[dict], list[tuple[str, str]]]:
-    """Per (asymmetry, voltage): n members, failed runs, and per step the outcome counts and
-    the success proportion with its Wilson 95 % interval."""
+    """Per (asymmetry, voltage, solver rtol): n members, failed runs, and per step the outcome
+    counts and the success proportion with its Wilson 95 % interval. A table swept over the
+    tolerance gives one cell per rtol (members at two tolerances are not one ensemble)."""
     steps = _steps_of(results)
     groups: dict[tuple, list[dict]] = defaultdict(list)
-    for r in _rows(results):
-        key = (tuple(r.get(k, 0.0) for k in ASYM), float(r[VOLT]))
+    for r in _rtol_rows(results):
+        key = (tuple(r.get(k, 0.0) for k in ASYM), float(r[VOLT]), float(r[RTOL]))
         groups[key].append(r)
     out = []
-    for (asym, volts), rows in sorted(groups.items()):
+    for (asym, volts, rtol), rows in sorted(groups.items()):
         cell = {"contact_angles_rad": {"endeffector": asym[0], "substrate": asym[1]},
-                "voltage_V": volts, "n": len(rows),
+                "voltage_V": volts, "rtol": rtol, "n": len(rows),
                 "failed_runs": sum(r["status"] != "ok" for r in rows), "steps": {}}
         for name, kind in steps:
             outs = [r.get(step_column(name)) or "not_reached" for r in rows]
@@ -207,20 +211,75 @@ def _compare(members: dict, steps, rtol: float, tight: float) -> list[dict]:
     return out
 
 
+# Phases closer than this are one member perturbed (a perturbation table moves a member's
+# phase by far less; an ensemble's members are 2 pi / N apart, N <= 10^5).
+SAME_MEMBER_RAD = 1e-6
+
+
+def perturbation(results: Path) -> dict:
+    """Is each member's outcome decided by its scene? From a table of members run with their
+    drive phase moved by tiny offsets (``sweeps/pick_and_place_roundoff.toml``): phases of one
+    cell and rtol within ``SAME_MEMBER_RAD`` of each other are one member, its phase the
+    middle one (its offsets are the others' differences from it, rad). Per member and step:
+    the outcome at each offset and whether all are the same (``decided``). A member whose
+    outcome a change far below the solver's tolerance flips has no outcome any tolerance
+    above that change can converge to."""
+    steps = _steps_of(results)
+    by: dict[tuple, list[dict]] = defaultdict(list)
+    for r in _rtol_rows(results):
+        by[(_cell_key(r), float(r[RTOL]))].append(r)
+    members = []
+    for (cell, rtol), rows in sorted(by.items()):
+        rows.sort(key=lambda r: float(r["drive.phase"]))
+        groups: list[list[dict]] = []
+        for r in rows:
+            if groups and (float(r["drive.phase"]) - float(groups[-1][-1]["drive.phase"])
+                           <= SAME_MEMBER_RAD):
+                groups[-1].append(r)
+            else:
+                groups.append([r])
+        for g in groups:
+            mid = float(g[len(g) // 2]["drive.phase"])
+            m = {"contact_angles_rad": {"endeffector": cell[0], "substrate": cell[1]},
+                 "voltage_V": cell[2], "rtol": rtol, "phase_rad": mid,
+                 "offsets_rad": [float(r["drive.phase"]) - mid for r in g], "steps": {}}
+            for name, _ in steps:
+                outs = [r.get(step_column(name)) or "not_reached" for r in g]
+                m["steps"][name] = {"outcomes": outs, "decided": len(set(outs)) == 1}
+            members.append(m)
+    return {"same_member_rad": SAME_MEMBER_RAD, "members": members}
+
+
+def undecided(pert: dict | None, cell: tuple, rtol: float, phase: float, step: str) -> bool:
+    """Whether the perturbation table shows the member (cell, phase) undecided in step at
+    rtol (False when it has no such member)."""
+    for m in (pert or {}).get("members", []):
+        a = m["contact_angles_rad"]
+        if ((a["endeffector"], a["substrate"], m["voltage_V"]) == tuple(cell)
+                and m["rtol"] == rtol and abs(m["phase_rad"] - phase) <= SAME_MEMBER_RAD
+                and len(m["offsets_rad"]) > 1):
+            return not m["steps"][step]["decided"]
+    return False
+
+
 def _p(st: dict) -> str:
     lo, hi = st["ci95"]
     return f"{st['mean']:.2f} [{lo:.2f}, {hi:.2f}]"
 
 
-def markdown(cell_list: list[dict], steps, conv: dict | None, command: str) -> str:
+def markdown(cell_list: list[dict], steps, conv: dict | None, command: str,
+             pert: dict | None = None) -> str:
     """The report's tables."""
+    several = len({c["rtol"] for c in cell_list}) > 1   # a table swept over the tolerance
     lines = [f"Generated by `{command}`.", "",
              "Success probability of each step (its success outcome's fraction of the members, "
              "Wilson 95 % interval), per surface asymmetry (pushing finger's and substrate's "
-             "contact angles; sphere and support finger at 0 rad) and drive voltage:", "",
-             "| θ finger, θ substrate (rad) | V | n | " + " | ".join(
-                 f"{name} ({SUCCESS[kind]})" for name, kind in steps) + " | other outcomes |",
-             "|---|---|---|" + "---|" * len(steps) + "---|"]
+             "contact angles; sphere and support finger at 0 rad) and drive voltage"
+             + (" and solver rtol" if several else "") + ":", "",
+             "| θ finger, θ substrate (rad) | V | " + ("rtol | " if several else "") + "n | "
+             + " | ".join(f"{name} ({SUCCESS[kind]})" for name, kind in steps)
+             + " | other outcomes |",
+             "|---|---|---|" + ("---|" if several else "") + "---|" * len(steps) + "---|"]
     for c in cell_list:
         a = c["contact_angles_rad"]
         other = "; ".join(f"{n}: " + ", ".join(f"{o} {k}" for o, k in sorted(
@@ -228,7 +287,8 @@ def markdown(cell_list: list[dict], steps, conv: dict | None, command: str) -> s
             for n, _ in steps if any(o != c["steps"][n]["success"]
                                      for o in c["steps"][n]["counts"]))
         lines.append(f"| {a['endeffector']:g}, {a['substrate']:g} | {c['voltage_V']:g} | "
-                     f"{c['n']} | " + " | ".join(_p(c["steps"][n]) for n, _ in steps)
+                     + (f"{c['rtol']:g} | " if several else "")
+                     + f"{c['n']} | " + " | ".join(_p(c["steps"][n]) for n, _ in steps)
                      + f" | {other or '–'} |")
     if conv is not None:
         lines += ["", f"Convergence: the same members at each rtol and at rtol "
@@ -246,13 +306,35 @@ def markdown(cell_list: list[dict], steps, conv: dict | None, command: str) -> s
         for comp in conv["comparisons"]:
             for c in comp["cells"]:
                 a = c["contact_angles_rad"]
+                key = (a["endeffector"], a["substrate"], c["voltage_V"])
                 for name, st in c["steps"].items():
-                    differ = ", ".join(f"{ph:.2f}" for ph in st["differ_phases_rad"])
+                    differ = ", ".join(
+                        f"{ph:.2f}" + ("†" if undecided(pert, key, conv["rtol_tight"], ph, name)
+                                       else "") for ph in st["differ_phases_rad"])
                     lines.append(f"| {comp['rtol']:g} | {a['endeffector']:g}, "
                                  f"{a['substrate']:g} | {c['voltage_V']:g} | {name} | "
                                  f"{st['same']}/{st['n']}{f' (differ: {differ})' if differ else ''}"
                                  f" | {_p(st['default'])} | {_p(st['tight'])} | "
                                  f"{'yes' if st['intervals_overlap'] else 'NO'} |")
+        if pert is not None:
+            lines += ["", f"† the member's outcome at rtol {conv['rtol_tight']:g} changes when "
+                      "its drive phase is moved by the offsets of the perturbation table below, "
+                      "far less than the solver's error at any rtol compared: the scene does not "
+                      "decide it at those tolerances."]
+    if pert is not None:
+        lines += ["", "Perturbation: each member's outcome with its drive phase moved by the "
+                  "offsets (rad) of the table; decided when every offset gives the same "
+                  "outcome:", "",
+                  "| rtol | θ finger, θ substrate (rad) | V | phase (rad) | offsets (rad) | "
+                  "step | outcomes | decided |", "|---|---|---|---|---|---|---|---|"]
+        for m in pert["members"]:
+            a = m["contact_angles_rad"]
+            offs = ", ".join(f"{o:+.1e}" if o else "0" for o in m["offsets_rad"])
+            for name, st in m["steps"].items():
+                lines.append(f"| {m['rtol']:g} | {a['endeffector']:g}, {a['substrate']:g} | "
+                             f"{m['voltage_V']:g} | {m['phase_rad']:.6f} | {offs} | {name} | "
+                             f"{', '.join(st['outcomes'])} | "
+                             f"{'yes' if st['decided'] else 'NO'} |")
     return "\n".join(lines) + "\n"
 
 
@@ -268,17 +350,20 @@ def plot(cell_list: list[dict], steps, path: Path) -> None:
     fig, axes = plt.subplots(1, len(steps), figsize=(3.2 * len(steps), 3.2), sharey=True,
                              constrained_layout=True, squeeze=False)
     asyms = sorted({(c["contact_angles_rad"]["endeffector"],
-                     c["contact_angles_rad"]["substrate"]) for c in cell_list})
+                     c["contact_angles_rad"]["substrate"], c["rtol"]) for c in cell_list})
+    several = len({a[2] for a in asyms}) > 1
     for ax, (name, kind) in zip(axes[0], steps, strict=True):
         for a in asyms:
             cs = [c for c in cell_list if (c["contact_angles_rad"]["endeffector"],
-                                           c["contact_angles_rad"]["substrate"]) == a]
+                                           c["contact_angles_rad"]["substrate"],
+                                           c["rtol"]) == a]
             v = [max(c["voltage_V"], 0.5) for c in cs]
             p = [c["steps"][name]["mean"] for c in cs]
             lo = [c["steps"][name]["mean"] - c["steps"][name]["ci95"][0] for c in cs]
             hi = [c["steps"][name]["ci95"][1] - c["steps"][name]["mean"] for c in cs]
             ax.errorbar(v, p, yerr=[lo, hi], marker="o", ms=3, capsize=2,
-                        label=f"θ finger {a[0]:g}, substrate {a[1]:g} rad")
+                        label=f"θ finger {a[0]:g}, substrate {a[1]:g} rad"
+                        + (f", rtol {a[2]:g}" if several else ""))
         ax.set_xscale("log")
         ax.set_xlabel("drive voltage (V; 0 V at 0.5)")
         ax.set_title(f"{name}: P({SUCCESS[kind]})")
@@ -290,18 +375,24 @@ def plot(cell_list: list[dict], steps, path: Path) -> None:
 
 
 def report(results: Path, out: Path, convergence_results=None,
-           command: str = "micro-osc-sim pick-and-place") -> dict:
+           command: str = "micro-osc-sim pick-and-place", perturbation_results=None) -> dict:
     """Write OUT/pick_and_place.{json,md,png}; returns the JSON's content."""
     cell_list, steps = cells(results)
     conv = (convergence(convergence_results, scene_sha256(results))
             if convergence_results is not None else None)
+    pert = None
+    if perturbation_results is not None:
+        if _steps_of(perturbation_results) != steps:
+            raise ValueError(f"{perturbation_results}: its scene's steps differ from "
+                             f"{results}'s")
+        pert = perturbation(perturbation_results)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     data = {"steps": [{"name": n, "kind": k} for n, k in steps], "cells": cell_list,
-            "convergence": conv}
+            "convergence": conv, "perturbation": pert}
     from micro_osc_sim.files import replace_own_text
 
     replace_own_text(out / "pick_and_place.json", json.dumps(data, indent=1))
-    replace_own_text(out / "pick_and_place.md", markdown(cell_list, steps, conv, command))
+    replace_own_text(out / "pick_and_place.md", markdown(cell_list, steps, conv, command, pert))
     plot(cell_list, steps, out / "pick_and_place.png")
     return data

@@ -5,13 +5,20 @@ member, from one or several tables."""
 from __future__ import annotations
 
 import json
+import math
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
 from micro_osc_sim.analysis.ensemble import proportion_ci
-from micro_osc_sim.analysis.pick_and_place import cells, convergence, report
+from micro_osc_sim.analysis.pick_and_place import (
+    SAME_MEMBER_RAD,
+    cells,
+    convergence,
+    perturbation,
+    report,
+)
 from micro_osc_sim.cli import main
 
 PHASES = (0.5, 1.5, 2.5, 3.5)
@@ -170,3 +177,59 @@ def test_a_table_without_a_tolerance_axis_is_at_its_scenes_rtol(tmp_path):
     assert conv["rtol_tight"] == 1e-8 and [c["rtol"] for c in conv["comparisons"]] == [1e-6]
     st = conv["comparisons"][0]["cells"][0]["steps"]["pick"]
     assert (st["same"], st["differ_phases_rad"]) == (3, [1.5])
+
+
+def test_a_table_swept_over_the_tolerance_gives_one_cell_per_rtol(tmp_path):
+    rows = ([_row(0.0, 20.0, p, "picked", 1e-6) for p in PHASES]
+            + [_row(0.0, 20.0, p, "dropped", 1e-8) for p in PHASES])
+    cs, _ = cells(_table(tmp_path / "s", rows))
+    assert [(c["rtol"], c["n"], c["steps"]["pick"]["counts"]) for c in cs] == [
+        (1e-8, 4, {"dropped": 4}), (1e-6, 4, {"picked": 4})]
+
+
+EPS = 1e-12  # rad: a perturbation table's offset
+
+
+def _perturbed(phases_outcomes, rtol):
+    """Rows of members each at phase - EPS, phase, phase + EPS with the given outcomes."""
+    return [_row(0.0, 20.0, ph + d, o, rtol) for ph, outs in phases_outcomes
+            for d, o in zip((-EPS, 0.0, EPS), outs, strict=True)]
+
+
+def test_perturbation_groups_a_members_offsets_and_says_whether_they_agree(tmp_path):
+    rows = (_perturbed([(0.5, ["picked"] * 3), (1.5, ["picked", "dropped", "picked"])], 1e-8)
+            + _perturbed([(1.5, ["dropped"] * 3)], 1e-6))
+    pert = perturbation(_table(tmp_path / "p", rows))
+    got = [(m["rtol"], round(m["phase_rad"], 9), len(m["offsets_rad"]),
+            m["steps"]["pick"]["outcomes"], m["steps"]["pick"]["decided"])
+           for m in pert["members"]]
+    assert got == [(1e-8, 0.5, 3, ["picked"] * 3, True),
+                   (1e-8, 1.5, 3, ["picked", "dropped", "picked"], False),
+                   (1e-6, 1.5, 3, ["dropped"] * 3, True)]
+    m = pert["members"][1]
+    assert m["offsets_rad"] == pytest.approx([-EPS, 0.0, EPS], abs=1e-15)
+    # Members of an ensemble (2 pi / N apart) are never merged.
+    assert SAME_MEMBER_RAD < 2 * math.pi / 1e5
+
+
+def test_a_differing_member_the_perturbation_shows_undecided_is_marked(tmp_path, capsys):
+    # 1.5 rad differs between the tolerances and flips under the offsets at 1e-8; 0.5 agrees.
+    conv = _table(tmp_path / "c", [_row(0.0, 20.0, p, o, r) for r, outs in
+                                   ((1e-6, ["picked", "dropped"]), (1e-8, ["picked", "picked"]))
+                                   for p, o in zip((0.5, 1.5), outs, strict=True)])
+    pert = _table(tmp_path / "p", _perturbed(
+        [(0.5, ["picked"] * 3), (1.5, ["dropped", "picked", "picked"])], 1e-8))
+    out = tmp_path / "out"
+    assert main(["pick-and-place", str(conv), "--convergence", str(conv),
+                 "--perturbation", str(pert), "--out", str(out)]) == 0
+    md = (out / "pick_and_place.md").read_text()
+    assert "| 1e-06 | 0, 0 | 20 | pick | 1/2 (differ: 1.50†) |" in md
+    assert "| 1e-08 | 0, 0 | 20 | 1.500000 | -1.0e-12, 0, +1.0e-12 | pick | dropped, picked, " \
+           "picked | NO |" in md
+    assert "| 0, 0 | 20 | 1e-08 | 2 |" in md and "| 0, 0 | 20 | 1e-06 | 2 |" in md  # per rtol
+    data = json.loads((out / "pick_and_place.json").read_text())
+    assert [m["steps"]["pick"]["decided"] for m in data["perturbation"]["members"]] == [
+        True, False]
+    assert main(["pick-and-place", str(conv), "--perturbation", str(tmp_path / "no.parquet"),
+                 "--out", str(out)]) != 0
+    assert "--perturbation" in capsys.readouterr().err
