@@ -105,22 +105,26 @@ def cmd_pick_and_place(args) -> int:
     from micro_osc_sim.analysis.pick_and_place import report, table_arg
 
     conv = [table_arg(c) for c in (args.convergence or [])]
-    pert = [("--perturbation", args.perturbation)] if args.perturbation is not None else []
+    pert = table_arg(args.perturbation) if args.perturbation is not None else None
+    sweep_of = {"RESULTS": "sweeps/pick_and_place.toml",
+                "--convergence": "sweeps/pick_and_place_convergence*.toml",
+                "--perturbation": "sweeps/pick_and_place_roundoff.toml"}
     for flag, path in ([("RESULTS", args.results)] + [("--convergence", c) for c, _ in conv]
-                       + pert):
+                       + ([("--perturbation", pert[0])] if pert else [])):
         if not path.is_file():
             raise InputError(f"{flag} {path}: no such file (run `micro-osc-sim sweep "
-                             "sweeps/pick_and_place.toml --out DIR` first; its table is "
+                             f"{sweep_of[flag]} --out DIR` first; its table is "
                              "DIR/results.parquet)")
     cmd = " ".join(["micro-osc-sim pick-and-place", str(args.results)]
                    + [f"--convergence {c}" for c in (args.convergence or [])]
-                   + [f"--perturbation {p}" for _, p in pert]
+                   + ([f"--perturbation {args.perturbation}"] if pert else [])
                    + [f"--out {args.out}"])
     try:
-        report(args.results, args.out, conv or None, command=cmd,
-               perturbation_results=args.perturbation)
+        report(args.results, args.out, conv or None, command=cmd, perturbation_results=pert)
     except (KeyError, ValueError) as e:
-        raise InputError(f"{args.results}: not a pick-and-place sweep table ({e})") from None
+        # The messages of convergence() and perturbation() name their table.
+        raise InputError(f"pick-and-place {args.results}: not a report its tables can give "
+                         f"({type(e).__name__}: {e})") from None
     print(f"wrote {args.out}/pick_and_place.md, .json and .png")
     return 0
 
@@ -460,10 +464,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "(repeat for several tables; each rtol is compared with the tightest); "
                         ":STEP,... compares only those steps (a table swept from another "
                         "version of the scene, comparable up to them)")
-    p.add_argument("--perturbation", type=Path, default=None, metavar="PATH",
+    p.add_argument("--perturbation", default=None, metavar="PATH[:STEP,...]",
                    help="results.parquet of `sweep sweeps/pick_and_place_roundoff.toml`: "
-                        "members with their drive phase moved by tiny offsets (phases within "
-                        "1e-6 rad are one member); is each member's outcome decided at all")
+                        "members with their drive phase moved by tiny offsets (phases spanning "
+                        "at most 1e-6 rad are one member); is each member's outcome robust to "
+                        "them; :STEP,... as for --convergence")
     p.add_argument("--out", type=Path, default=Path("docs/pick_and_place"),
                    help="directory for pick_and_place.{md,json,png}")
     p.set_defaults(func=cmd_pick_and_place)

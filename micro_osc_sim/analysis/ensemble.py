@@ -177,7 +177,11 @@ def proportion_ci(k: int, n: int, level: float = 0.95) -> dict:
     den = 1 + z * z / n
     mid = (p + z * z / (2 * n)) / den
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return {"mean": p, "ci95": [max(0.0, mid - half), min(1.0, mid + half)], "n": n}
+    # At k = 0 (k = n) the lower (upper) bound is exactly 0 (1); computed, it misses by an ulp
+    # and would leave the estimate outside its own interval.
+    lo = 0.0 if k == 0 else max(0.0, mid - half)
+    hi = 1.0 if k == n else min(1.0, mid + half)
+    return {"mean": p, "ci95": [lo, hi], "n": n}
 
 
 def substrate_member_metrics(s, events, t_from: float = T_APPROACH) -> dict:

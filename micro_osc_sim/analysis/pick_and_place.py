@@ -22,6 +22,7 @@ OUT/pick_and_place.png (success against voltage, one panel per step).
 from __future__ import annotations
 
 import json
+import math
 from collections import defaultdict
 from pathlib import Path
 
@@ -216,50 +217,89 @@ def _compare(members: dict, steps, rtol: float, tight: float) -> list[dict]:
 SAME_MEMBER_RAD = 1e-6
 
 
-def perturbation(results: Path) -> dict:
-    """Is each member's outcome decided by its scene? From a table of members run with their
-    drive phase moved by tiny offsets (``sweeps/pick_and_place_roundoff.toml``): phases of one
-    cell and rtol within ``SAME_MEMBER_RAD`` of each other are one member, its phase the
-    middle one (its offsets are the others' differences from it, rad). Per member and step:
-    the outcome at each offset and whether all are the same (``decided``). A member whose
-    outcome a change far below the solver's tolerance flips has no outcome any tolerance
-    above that change can converge to."""
-    steps = _steps_of(results)
+def perturbation(results, reference_sha256: str | None = None) -> dict:
+    """Is each member's outcome robust to a tiny change of its drive phase? From a table of
+    members run with their phase moved by offsets (``sweeps/pick_and_place_roundoff.toml``):
+    phases of one cell and rtol spanning at most ``SAME_MEMBER_RAD`` are one member, its
+    phase their mean (``offsets_rad`` from it). Per member and step: the outcome of each run
+    that ended ok, the failed runs, and ``robust``: True when two or more runs gave one
+    outcome, False when they differ, None with fewer than two. A member that a change far
+    below the solver's tolerance flips is not robust at that tolerance: no tolerance that
+    loose settles its outcome. (Robust under a few offsets is not proof of a converged
+    outcome.)
+
+    results: a path or (path, steps) (``table_arg``); the scene-version rule of
+    ``convergence``: a table swept from another version of the scene than the reference
+    (``reference_sha256``) needs its comparable steps named (ValueError otherwise)."""
+    tab, only = results if isinstance(results, tuple) else (Path(results), None)
+    steps = _steps_of(tab)
+    names = [n for n, _ in steps]
+    sha = scene_sha256(tab)
+    if only is not None:
+        bad = [n for n in only if n not in names]
+        if bad:
+            raise ValueError(f"{tab}: step {bad[0]!r} is not a step of the scene "
+                             f"({', '.join(names)})")
+    elif reference_sha256 is not None and sha != reference_sha256:
+        raise ValueError(f"{tab}: swept from another version of the scene (base scene sha256 "
+                         f"{sha or 'not recorded'}, the reference's {reference_sha256}); name "
+                         f"the steps that are comparable: {tab}:{','.join(names)}")
+    compared = [n for n in names if only is None or n in only]
+    rows = _rtol_rows(tab)
+    if not rows:
+        raise ValueError(f"{tab}: the perturbation table has no rows")
+    for col in ("drive.phase", "status", *(step_column(n) for n in compared)):
+        if not any(col in r for r in rows):
+            raise ValueError(f"{tab}: the perturbation table has no column {col!r}")
     by: dict[tuple, list[dict]] = defaultdict(list)
-    for r in _rtol_rows(results):
+    for r in rows:
         by[(_cell_key(r), float(r[RTOL]))].append(r)
     members = []
-    for (cell, rtol), rows in sorted(by.items()):
-        rows.sort(key=lambda r: float(r["drive.phase"]))
+    for (cell, rtol), rs in sorted(by.items()):
+        rs.sort(key=lambda r: float(r["drive.phase"]))
         groups: list[list[dict]] = []
-        for r in rows:
-            if groups and (float(r["drive.phase"]) - float(groups[-1][-1]["drive.phase"])
+        for r in rs:   # a group spans at most SAME_MEMBER_RAD (no chaining)
+            if groups and (float(r["drive.phase"]) - float(groups[-1][0]["drive.phase"])
                            <= SAME_MEMBER_RAD):
                 groups[-1].append(r)
             else:
                 groups.append([r])
         for g in groups:
-            mid = float(g[len(g) // 2]["drive.phase"])
+            ph = [float(r["drive.phase"]) for r in g]
+            mean = sum(ph) / len(ph)
+            ok = [r for r in g if r["status"] == "ok"]
             m = {"contact_angles_rad": {"endeffector": cell[0], "substrate": cell[1]},
-                 "voltage_V": cell[2], "rtol": rtol, "phase_rad": mid,
-                 "offsets_rad": [float(r["drive.phase"]) - mid for r in g], "steps": {}}
-            for name, _ in steps:
-                outs = [r.get(step_column(name)) or "not_reached" for r in g]
-                m["steps"][name] = {"outcomes": outs, "decided": len(set(outs)) == 1}
+                 "voltage_V": cell[2], "rtol": rtol, "phase_rad": mean,
+                 "offsets_rad": [p - mean for p in ph], "failed_runs": len(g) - len(ok),
+                 "steps": {}}
+            for name in compared:
+                outs = [r.get(step_column(name)) or "not_reached" for r in ok]
+                m["steps"][name] = {"outcomes": outs,
+                                    "robust": None if len(outs) < 2 else len(set(outs)) == 1}
             members.append(m)
-    return {"same_member_rad": SAME_MEMBER_RAD, "members": members}
+    return {"path": str(tab), "steps": compared, "same_member_rad": SAME_MEMBER_RAD,
+            "members": members}
 
 
-def undecided(pert: dict | None, cell: tuple, rtol: float, phase: float, step: str) -> bool:
-    """Whether the perturbation table shows the member (cell, phase) undecided in step at
-    rtol (False when it has no such member)."""
+def robust(pert: dict | None, cell: tuple, rtol: float, phase: float, step: str):
+    """The perturbation table's verdict on the member (cell, phase) in step at rtol: True
+    (robust), False (flipped by the offsets), None (not in the table at that rtol, or fewer
+    than two runs)."""
     for m in (pert or {}).get("members", []):
         a = m["contact_angles_rad"]
         if ((a["endeffector"], a["substrate"], m["voltage_V"]) == tuple(cell)
-                and m["rtol"] == rtol and abs(m["phase_rad"] - phase) <= SAME_MEMBER_RAD
-                and len(m["offsets_rad"]) > 1):
-            return not m["steps"][step]["decided"]
-    return False
+                and math.isclose(m["rtol"], rtol, rel_tol=1e-9)
+                and abs(m["phase_rad"] - phase) <= SAME_MEMBER_RAD and step in m["steps"]):
+            return m["steps"][step]["robust"]
+    return None
+
+
+def largest_offset_rad(pert: dict) -> float:
+    """The largest |offset| of the perturbation table's members (rad)."""
+    return max((abs(o) for m in pert["members"] for o in m["offsets_rad"]), default=0.0)
+
+
+MARK = {False: "†", True: "‡", None: "°"}   # robust() -> the convergence table's mark
 
 
 def _p(st: dict) -> str:
@@ -268,8 +308,9 @@ def _p(st: dict) -> str:
 
 
 def markdown(cell_list: list[dict], steps, conv: dict | None, command: str,
-             pert: dict | None = None) -> str:
-    """The report's tables."""
+             pert: dict | None = None, pert_is_results: bool = False) -> str:
+    """The report's tables (pert_is_results: the success table is the perturbation table's,
+    whose offset runs are not independent members)."""
     several = len({c["rtol"] for c in cell_list}) > 1   # a table swept over the tolerance
     lines = [f"Generated by `{command}`.", "",
              "Success probability of each step (its success outcome's fraction of the members, "
@@ -290,6 +331,10 @@ def markdown(cell_list: list[dict], steps, conv: dict | None, command: str,
                      + (f"{c['rtol']:g} | " if several else "")
                      + f"{c['n']} | " + " | ".join(_p(c["steps"][n]) for n, _ in steps)
                      + f" | {other or '–'} |")
+    if pert_is_results:
+        lines += ["", "This success table counts each offset run of the perturbation table as a "
+                  "member: they are not independent samples of the drive phase, so its "
+                  "intervals are not the cell's; read the tables below."]
     if conv is not None:
         lines += ["", f"Convergence: the same members at each rtol and at rtol "
                   f"{conv['rtol_tight']:g}: members with the same outcome (and the phases, rad, "
@@ -309,32 +354,36 @@ def markdown(cell_list: list[dict], steps, conv: dict | None, command: str,
                 key = (a["endeffector"], a["substrate"], c["voltage_V"])
                 for name, st in c["steps"].items():
                     differ = ", ".join(
-                        f"{ph:.2f}" + ("†" if undecided(pert, key, conv["rtol_tight"], ph, name)
-                                       else "") for ph in st["differ_phases_rad"])
+                        f"{ph:.2f}" + (MARK[robust(pert, key, conv["rtol_tight"], ph, name)]
+                                       if pert is not None else "")
+                        for ph in st["differ_phases_rad"])
                     lines.append(f"| {comp['rtol']:g} | {a['endeffector']:g}, "
                                  f"{a['substrate']:g} | {c['voltage_V']:g} | {name} | "
                                  f"{st['same']}/{st['n']}{f' (differ: {differ})' if differ else ''}"
                                  f" | {_p(st['default'])} | {_p(st['tight'])} | "
                                  f"{'yes' if st['intervals_overlap'] else 'NO'} |")
         if pert is not None:
-            lines += ["", f"† the member's outcome at rtol {conv['rtol_tight']:g} changes when "
-                      "its drive phase is moved by the offsets of the perturbation table below, "
-                      "far less than the solver's error at any rtol compared: the scene does not "
-                      "decide it at those tolerances."]
+            lines += ["", f"Marks on the differing phases, from the perturbation table "
+                      f"(`{pert['path']}`, offsets up to {largest_offset_rad(pert):.1e} rad) at "
+                      f"rtol {conv['rtol_tight']:g}: † its outcome changes under the offsets "
+                      "(not robust at that tolerance: no looser tolerance can settle it); ‡ it "
+                      "does not; ° not in the perturbation table at that rtol."]
     if pert is not None:
-        lines += ["", "Perturbation: each member's outcome with its drive phase moved by the "
-                  "offsets (rad) of the table; decided when every offset gives the same "
-                  "outcome:", "",
+        lines += ["", f"Perturbation (`{pert['path']}`): each member's outcome with its drive "
+                  "phase moved by the offsets (rad, from the member's mean phase), per run that "
+                  "ended ok; robust when two or more runs give one outcome:", "",
                   "| rtol | θ finger, θ substrate (rad) | V | phase (rad) | offsets (rad) | "
-                  "step | outcomes | decided |", "|---|---|---|---|---|---|---|---|"]
+                  "failed runs | step | outcomes | robust |",
+                  "|---|---|---|---|---|---|---|---|---|"]
         for m in pert["members"]:
             a = m["contact_angles_rad"]
-            offs = ", ".join(f"{o:+.1e}" if o else "0" for o in m["offsets_rad"])
+            offs = ", ".join(f"{o:+.1e}" if abs(o) > 1e-15 else "0" for o in m["offsets_rad"])
             for name, st in m["steps"].items():
+                verdict = {True: "yes", False: "NO", None: "–"}[st["robust"]]
                 lines.append(f"| {m['rtol']:g} | {a['endeffector']:g}, {a['substrate']:g} | "
-                             f"{m['voltage_V']:g} | {m['phase_rad']:.6f} | {offs} | {name} | "
-                             f"{', '.join(st['outcomes'])} | "
-                             f"{'yes' if st['decided'] else 'NO'} |")
+                             f"{m['voltage_V']:g} | {m['phase_rad']:.6f} | {offs} | "
+                             f"{m['failed_runs']} | {name} | "
+                             f"{', '.join(st['outcomes']) or '–'} | {verdict} |")
     return "\n".join(lines) + "\n"
 
 
@@ -359,8 +408,9 @@ def plot(cell_list: list[dict], steps, path: Path) -> None:
                                            c["rtol"]) == a]
             v = [max(c["voltage_V"], 0.5) for c in cs]
             p = [c["steps"][name]["mean"] for c in cs]
-            lo = [c["steps"][name]["mean"] - c["steps"][name]["ci95"][0] for c in cs]
-            hi = [c["steps"][name]["ci95"][1] - c["steps"][name]["mean"] for c in cs]
+            # max(0, ...): Wilson's bound equals the mean at 0 or n successes up to round-off
+            lo = [max(0.0, c["steps"][name]["mean"] - c["steps"][name]["ci95"][0]) for c in cs]
+            hi = [max(0.0, c["steps"][name]["ci95"][1] - c["steps"][name]["mean"]) for c in cs]
             ax.errorbar(v, p, yerr=[lo, hi], marker="o", ms=3, capsize=2,
                         label=f"θ finger {a[0]:g}, substrate {a[1]:g} rad"
                         + (f", rtol {a[2]:g}" if several else ""))
@@ -380,12 +430,14 @@ def report(results: Path, out: Path, convergence_results=None,
     cell_list, steps = cells(results)
     conv = (convergence(convergence_results, scene_sha256(results))
             if convergence_results is not None else None)
-    pert = None
+    pert, pert_is_results = None, False
     if perturbation_results is not None:
-        if _steps_of(perturbation_results) != steps:
-            raise ValueError(f"{perturbation_results}: its scene's steps differ from "
-                             f"{results}'s")
-        pert = perturbation(perturbation_results)
+        tab = (perturbation_results[0] if isinstance(perturbation_results, tuple)
+               else perturbation_results)
+        if _steps_of(tab) != steps:
+            raise ValueError(f"{tab}: its scene's steps differ from {results}'s")
+        pert = perturbation(perturbation_results, scene_sha256(results))
+        pert_is_results = Path(tab).resolve() == Path(results).resolve()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     data = {"steps": [{"name": n, "kind": k} for n, k in steps], "cells": cell_list,
@@ -393,6 +445,7 @@ def report(results: Path, out: Path, convergence_results=None,
     from micro_osc_sim.files import replace_own_text
 
     replace_own_text(out / "pick_and_place.json", json.dumps(data, indent=1))
-    replace_own_text(out / "pick_and_place.md", markdown(cell_list, steps, conv, command, pert))
+    replace_own_text(out / "pick_and_place.md", markdown(cell_list, steps, conv, command, pert,
+                                                              pert_is_results))
     plot(cell_list, steps, out / "pick_and_place.png")
     return data

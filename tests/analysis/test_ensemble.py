@@ -44,7 +44,7 @@ def test_mean_ci_is_the_student_t_interval():
     assert 0.93 < hits / 2000 < 0.97
 
 
-@pytest.mark.parametrize("k,n", [(0, 64), (64, 64), (20, 64), (1, 10)])
+@pytest.mark.parametrize("k,n", [(0, 64), (64, 64), (20, 64), (1, 10), (0, 3), (10, 10), (13, 13)])
 def test_wilson_interval(k, n):
     st = proportion_ci(k, n)
     z = stats.norm.ppf(0.975)
@@ -53,7 +53,7 @@ def test_wilson_interval(k, n):
     for q in st["ci95"]:
         if 0 < q < 1:
             assert (p - q) ** 2 == pytest.approx(z * z * q * (1 - q) / n, rel=1e-9)
-    assert 0.0 <= st["ci95"][0] <= p <= st["ci95"][1] <= 1.0
+    assert 0.0 <= st["ci95"][0] <= p <= st["ci95"][1] <= 1.0  # (10, 10): hi was 1 - 1 ulp
     if k == 0:
         assert st["ci95"] == [0.0, pytest.approx(z * z / (n + z * z))]
 

@@ -190,46 +190,93 @@ def test_a_table_swept_over_the_tolerance_gives_one_cell_per_rtol(tmp_path):
 EPS = 1e-12  # rad: a perturbation table's offset
 
 
-def _perturbed(phases_outcomes, rtol):
-    """Rows of members each at phase - EPS, phase, phase + EPS with the given outcomes."""
-    return [_row(0.0, 20.0, ph + d, o, rtol) for ph, outs in phases_outcomes
-            for d, o in zip((-EPS, 0.0, EPS), outs, strict=True)]
+def _perturbed(phases_outcomes, rtol, volts=20.0):
+    """Rows of members each at phase - EPS, phase, phase + EPS with the given outcomes (None:
+    a run that failed before the step)."""
+    rows = []
+    for ph, outs in phases_outcomes:
+        for d, o in zip((-EPS, 0.0, EPS), outs, strict=True):
+            r = _row(0.0, volts, ph + d, o, rtol)
+            if o is None:
+                r["status"] = "error"
+            rows.append(r)
+    return rows
 
 
 def test_perturbation_groups_a_members_offsets_and_says_whether_they_agree(tmp_path):
-    rows = (_perturbed([(0.5, ["picked"] * 3), (1.5, ["picked", "dropped", "picked"])], 1e-8)
-            + _perturbed([(1.5, ["dropped"] * 3)], 1e-6))
+    ensemble = [2 * math.pi * (k + 0.5) / 8 for k in range(8)]  # a cell's members
+    rows = (_perturbed([(ph, ["picked"] * 3) for ph in ensemble[:2]]
+                       + [(ensemble[2], ["picked", "dropped", "picked"]),
+                          (ensemble[3], ["picked", None, "dropped"])], 1e-8)
+            + _perturbed([(ensemble[2], ["dropped"] * 3)], 1e-6)
+            + [_row(0.0, 20.0, ensemble[4], "picked", 1e-8)])   # one run: no verdict
     pert = perturbation(_table(tmp_path / "p", rows))
-    got = [(m["rtol"], round(m["phase_rad"], 9), len(m["offsets_rad"]),
-            m["steps"]["pick"]["outcomes"], m["steps"]["pick"]["decided"])
+    got = [(m["rtol"], round(m["phase_rad"], 12), len(m["offsets_rad"]), m["failed_runs"],
+            m["steps"]["pick"]["outcomes"], m["steps"]["pick"]["robust"])
            for m in pert["members"]]
-    assert got == [(1e-8, 0.5, 3, ["picked"] * 3, True),
-                   (1e-8, 1.5, 3, ["picked", "dropped", "picked"], False),
-                   (1e-6, 1.5, 3, ["dropped"] * 3, True)]
-    m = pert["members"][1]
-    assert m["offsets_rad"] == pytest.approx([-EPS, 0.0, EPS], abs=1e-15)
-    # Members of an ensemble (2 pi / N apart) are never merged.
-    assert SAME_MEMBER_RAD < 2 * math.pi / 1e5
+    e = [round(ph, 12) for ph in ensemble]
+    assert got == [(1e-8, e[0], 3, 0, ["picked"] * 3, True),
+                   (1e-8, e[1], 3, 0, ["picked"] * 3, True),
+                   (1e-8, e[2], 3, 0, ["picked", "dropped", "picked"], False),
+                   (1e-8, e[3], 3, 1, ["picked", "dropped"], False),  # the failed run left out
+                   (1e-8, e[4], 1, 0, ["picked"], None),
+                   (1e-6, e[2], 3, 0, ["dropped"] * 3, True)]
+    assert pert["members"][2]["offsets_rad"] == pytest.approx([-EPS, 0.0, EPS], abs=1e-15)
 
 
-def test_a_differing_member_the_perturbation_shows_undecided_is_marked(tmp_path, capsys):
-    # 1.5 rad differs between the tolerances and flips under the offsets at 1e-8; 0.5 agrees.
-    conv = _table(tmp_path / "c", [_row(0.0, 20.0, p, o, r) for r, outs in
-                                   ((1e-6, ["picked", "dropped"]), (1e-8, ["picked", "picked"]))
-                                   for p, o in zip((0.5, 1.5), outs, strict=True)])
+def test_phases_closer_than_the_threshold_each_are_not_chained_into_one_member(tmp_path):
+    step = 0.6 * SAME_MEMBER_RAD
+    rows = [_row(0.0, 20.0, 1.0 + k * step, "picked", 1e-8) for k in range(5)]
+    pert = perturbation(_table(tmp_path / "p", rows))
+    spans = [max(m["offsets_rad"]) - min(m["offsets_rad"]) for m in pert["members"]]
+    assert len(pert["members"]) == 3 and max(spans) <= SAME_MEMBER_RAD
+    # Two offsets without the unperturbed run: the member's phase is their mean.
+    pert = perturbation(_table(tmp_path / "q", [_row(0.0, 20.0, 1.0 + d, "picked", 1e-8)
+                                               for d in (-1e-7, 1e-7)]))
+    (m,) = pert["members"]
+    assert m["phase_rad"] == pytest.approx(1.0, abs=1e-15)
+    assert m["offsets_rad"] == pytest.approx([-1e-7, 1e-7], abs=1e-15)
+
+
+def test_a_perturbation_table_that_cannot_answer_is_refused(tmp_path):
+    no_step = [{k: v for k, v in r.items() if k != "step_pick"}
+               for r in _perturbed([(1.0, ["picked"] * 3)], 1e-8)]
+    with pytest.raises(ValueError, match="no column 'step_pick'"):
+        perturbation(_table(tmp_path / "a", no_step))
+    other = _table(tmp_path / "b", _perturbed([(1.0, ["picked"] * 3)], 1e-8), sha="6" * 64)
+    with pytest.raises(ValueError, match="another version of the scene"):
+        perturbation(other, SHA)
+    assert perturbation((other, ["pick"]), SHA)["steps"] == ["pick"]
+
+
+def test_each_differing_member_is_marked_by_the_perturbation_tables_verdict(tmp_path, capsys):
+    # 1.5 rad differs and flips under the offsets at 1e-8 (†); 2.5 differs and is robust (‡);
+    # 3.5 differs and is perturbed only at the loose rtol (°); 0.5 agrees (no mark).
+    conv = _table(tmp_path / "c", [
+        _row(0.0, 20.0, p, o, r) for r, outs in
+        ((1e-6, ["picked", "dropped", "dropped", "dropped"]), (1e-8, ["picked"] * 4))
+        for p, o in zip(PHASES, outs, strict=True)])
     pert = _table(tmp_path / "p", _perturbed(
-        [(0.5, ["picked"] * 3), (1.5, ["dropped", "picked", "picked"])], 1e-8))
+        [(0.5, ["picked"] * 3), (1.5, ["dropped", "picked", "picked"]),
+         (2.5, ["picked"] * 3)], 1e-8) + _perturbed([(3.5, ["dropped"] * 3)], 1e-6))
     out = tmp_path / "out"
     assert main(["pick-and-place", str(conv), "--convergence", str(conv),
                  "--perturbation", str(pert), "--out", str(out)]) == 0
     md = (out / "pick_and_place.md").read_text()
-    assert "| 1e-06 | 0, 0 | 20 | pick | 1/2 (differ: 1.50†) |" in md
-    assert "| 1e-08 | 0, 0 | 20 | 1.500000 | -1.0e-12, 0, +1.0e-12 | pick | dropped, picked, " \
-           "picked | NO |" in md
-    assert "| 0, 0 | 20 | 1e-08 | 2 |" in md and "| 0, 0 | 20 | 1e-06 | 2 |" in md  # per rtol
+    assert "| 1e-06 | 0, 0 | 20 | pick | 1/4 (differ: 1.50†, 2.50‡, 3.50°) |" in md
+    assert ("| 1e-08 | 0, 0 | 20 | 1.500000 | -1.0e-12, 0, +1.0e-12 | 0 | pick | dropped, "
+            "picked, picked | NO |") in md
+    assert "offsets up to 1.0e-12 rad" in md
+    assert "| 0, 0 | 20 | 1e-08 | 4 |" in md and "| 0, 0 | 20 | 1e-06 | 4 |" in md  # per rtol
+    assert "not independent" not in md
     data = json.loads((out / "pick_and_place.json").read_text())
-    assert [m["steps"]["pick"]["decided"] for m in data["perturbation"]["members"]] == [
-        True, False]
+    assert [m["steps"]["pick"]["robust"] for m in data["perturbation"]["members"]] == [
+        True, False, True, True]
+    # The perturbation table as the success table: its offset runs are not members.
+    assert main(["pick-and-place", str(pert), "--perturbation", str(pert),
+                 "--out", str(tmp_path / "o2")]) == 0
+    assert "not independent" in (tmp_path / "o2" / "pick_and_place.md").read_text()
     assert main(["pick-and-place", str(conv), "--perturbation", str(tmp_path / "no.parquet"),
                  "--out", str(out)]) != 0
-    assert "--perturbation" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--perturbation" in err and "pick_and_place_roundoff.toml" in err
