@@ -353,10 +353,12 @@ def markdown(cell_list: list[dict], steps, conv: dict | None, command: str,
                 a = c["contact_angles_rad"]
                 key = (a["endeffector"], a["substrate"], c["voltage_V"])
                 for name, st in c["steps"].items():
-                    differ = ", ".join(
-                        f"{ph:.2f}" + (MARK[robust(pert, key, conv["rtol_tight"], ph, name)]
-                                       if pert is not None else "")
-                        for ph in st["differ_phases_rad"])
+                    marks = [f"{ph:.2f}" + (MARK[robust(pert, key, conv["rtol_tight"], ph, name)]
+                                            if pert is not None else "")
+                             for ph in st["differ_phases_rad"]]
+                    # a perturbation table's offset runs print alike: one entry with its count
+                    differ = ", ".join(m if marks.count(m) == 1 else f"{m} ×{marks.count(m)}"
+                                       for m in dict.fromkeys(marks))
                     lines.append(f"| {comp['rtol']:g} | {a['endeffector']:g}, "
                                  f"{a['substrate']:g} | {c['voltage_V']:g} | {name} | "
                                  f"{st['same']}/{st['n']}{f' (differ: {differ})' if differ else ''}"
@@ -366,7 +368,7 @@ def markdown(cell_list: list[dict], steps, conv: dict | None, command: str,
             lines += ["", f"Marks on the differing phases, from the perturbation table "
                       f"(`{pert['path']}`, offsets up to {largest_offset_rad(pert):.1e} rad) at "
                       f"rtol {conv['rtol_tight']:g}: † its outcome changes under the offsets "
-                      "(not robust at that tolerance: no looser tolerance can settle it); ‡ it "
+                      "(not robust at that tolerance: neither it nor a looser one settles the outcome); ‡ it "
                       "does not; ° not in the perturbation table at that rtol."]
     if pert is not None:
         lines += ["", f"Perturbation (`{pert['path']}`): each member's outcome with its drive "
