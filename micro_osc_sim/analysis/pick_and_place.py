@@ -117,6 +117,25 @@ def _cell_key(r: dict) -> tuple:
     return (*(float(r.get(k, 0.0)) for k in ASYM), float(r[VOLT]))
 
 
+def _comparable_steps(tab: Path, only: list[str] | None, names: list[str],
+                      ref: str | None) -> list[str]:
+    """The steps of table tab that may be compared with the reference (scene sha256 ref):
+    those named (only, each a step of the scene), else all of them if tab was swept from the
+    reference's version of the scene; ValueError otherwise (``convergence``'s rule)."""
+    if only is not None:
+        bad = [n for n in only if n not in names]
+        if bad:
+            raise ValueError(f"{tab}: step {bad[0]!r} is not a step of the scene "
+                             f"({', '.join(names)})")
+        return [n for n in names if n in only]
+    sha = scene_sha256(tab)
+    if sha is not None and sha == ref:
+        return list(names)
+    raise ValueError(f"{tab}: swept from another version of the scene (base scene "
+                     f"sha256 {sha or 'not recorded'}, the reference's {ref or 'not recorded'}); "
+                     f"name the steps that are comparable: {tab}:{','.join(names)}")
+
+
 def convergence(results, reference_sha256: str | None = None) -> dict:
     """From one or several convergence tables: each solver.rtol of them (two or more in all)
     but the tightest compared with the tightest, per cell (asymmetry, voltage) and step: the
@@ -139,18 +158,7 @@ def convergence(results, reference_sha256: str | None = None) -> dict:
         if _steps_of(tab) != steps:
             raise ValueError(f"{tab}: its scene's steps differ from {items[0][0]}'s")
         sha = scene_sha256(tab)
-        if only is not None:
-            bad = [n for n in only if n not in names]
-            if bad:
-                raise ValueError(f"{tab}: step {bad[0]!r} is not a step of the scene "
-                                 f"({', '.join(names)})")
-            allowed = set(only)
-        elif sha is not None and sha == ref:
-            allowed = set(names)
-        else:
-            raise ValueError(f"{tab}: swept from another version of the scene (base scene "
-                             f"sha256 {sha or 'not recorded'}, the reference's {ref or 'not recorded'}); "
-                             f"name the steps that are comparable: {tab}:{','.join(names)}")
+        allowed = set(_comparable_steps(tab, only, names, ref))
         tables.append({"path": str(tab), "steps": [n for n in names if n in allowed],
                        "base_scene_sha256": sha})
         rows += [(r, allowed) for r in _rtol_rows(tab)]
@@ -234,17 +242,7 @@ def perturbation(results, reference_sha256: str | None = None) -> dict:
     tab, only = results if isinstance(results, tuple) else (Path(results), None)
     steps = _steps_of(tab)
     names = [n for n, _ in steps]
-    sha = scene_sha256(tab)
-    if only is not None:
-        bad = [n for n in only if n not in names]
-        if bad:
-            raise ValueError(f"{tab}: step {bad[0]!r} is not a step of the scene "
-                             f"({', '.join(names)})")
-    elif reference_sha256 is not None and sha != reference_sha256:
-        raise ValueError(f"{tab}: swept from another version of the scene (base scene sha256 "
-                         f"{sha or 'not recorded'}, the reference's {reference_sha256}); name "
-                         f"the steps that are comparable: {tab}:{','.join(names)}")
-    compared = [n for n in names if only is None or n in only]
+    compared = _comparable_steps(tab, only, names, reference_sha256 or scene_sha256(tab))
     rows = _rtol_rows(tab)
     if not rows:
         raise ValueError(f"{tab}: the perturbation table has no rows")
