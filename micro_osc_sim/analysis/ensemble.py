@@ -184,6 +184,22 @@ def proportion_ci(k: int, n: int, level: float = 0.95) -> dict:
     return {"mean": p, "ci95": [lo, hi], "n": n}
 
 
+def paired_proportion_test(b: int, c: int) -> float:
+    """Exact McNemar test of two paired proportions: the two-sided p-value of b members
+    succeeding only under the first setting and c only under the second, if both settings
+    have one success probability (then each discordant member is either kind with
+    probability ½: b ~ Binomial(b + c, ½)). Concordant members carry no information on the
+    difference. 1.0 when b + c = 0 (McNemar 1947; the exact form: Fagerland, Lydersen & Laake,
+    BMC Med. Res. Methodol. 13:91, 2013)."""
+    from scipy import stats
+
+    if b < 0 or c < 0:
+        raise ValueError(f"discordant counts must be >= 0, got b = {b}, c = {c}")
+    if b + c == 0:
+        return 1.0
+    return float(stats.binomtest(min(b, c), b + c, 0.5).pvalue)
+
+
 def substrate_member_metrics(s, events, t_from: float = T_APPROACH) -> dict:
     """What the substrate did after the interaction began (t > t_from, s: the approach, or 0
     for a sphere held from the start), from a member's Samples and events:

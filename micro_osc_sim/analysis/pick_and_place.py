@@ -26,7 +26,7 @@ import math
 from collections import defaultdict
 from pathlib import Path
 
-from micro_osc_sim.analysis.ensemble import proportion_ci
+from micro_osc_sim.analysis.ensemble import paired_proportion_test, proportion_ci
 from micro_osc_sim.planar.outcome import SUCCESS
 from micro_osc_sim.scene.load import load_scene
 from micro_osc_sim.sweep.runner import step_column
@@ -142,7 +142,9 @@ def convergence(results, reference_sha256: str | None = None) -> dict:
     members whose outcome at that rtol equals the one at the tightest (every other parameter
     the same), the phases of those that differ, both success intervals, and whether the cell
     agrees (every member the same and the intervals overlapping: the brief's test of a
-    default setting). ``comparisons`` loosest first.
+    default setting), and the paired test's p-value of the two success probabilities
+    (``paired_test_p``: exact McNemar over the members succeeding at one rtol only, counted in
+    ``success_default_only`` / ``success_tight_only``). ``comparisons`` loosest first.
 
     results: a path or a list of paths or (path, steps) pairs (``table_arg``). A table's steps
     are compared only if it was swept from the same scene text as the reference (the study's
@@ -198,13 +200,17 @@ def _compare(members: dict, steps, rtol: float, tight: float) -> list[dict]:
                 continue
             a, b = ra.get(step_column(name)), rb.get(step_column(name))
             st = v.setdefault(name, {"same": 0, "n": 0, "k_default": 0, "k_tight": 0,
+                                     "success_default_only": 0, "success_tight_only": 0,
                                      "differ_phases_rad": []})
             st["n"] += 1
             st["same"] += int(a == b)
             if a != b:
                 st["differ_phases_rad"].append(phase)
-            st["k_default"] += int(a == SUCCESS[kind])
-            st["k_tight"] += int(b == SUCCESS[kind])
+            ok_a, ok_b = a == SUCCESS[kind], b == SUCCESS[kind]
+            st["k_default"] += int(ok_a)
+            st["k_tight"] += int(ok_b)
+            st["success_default_only"] += int(ok_a and not ok_b)
+            st["success_tight_only"] += int(ok_b and not ok_a)
     out = []
     for (th_e, th_s, volts), v in sorted(by_cell.items()):
         for st in v.values():
@@ -214,6 +220,11 @@ def _compare(members: dict, steps, rtol: float, tight: float) -> list[dict]:
             lo_t, hi_t = st["tight"]["ci95"]
             st["intervals_overlap"] = bool(lo_d <= hi_t and lo_t <= hi_d)
             st["agrees"] = st["same"] == st["n"] and st["intervals_overlap"]
+            # The paired test of the two success probabilities (the same members at both
+            # tolerances): the statistical question left where members' outcomes are not
+            # settled by any tolerance (a phase change of 1e-12 rad flips them).
+            st["paired_test_p"] = paired_proportion_test(st["success_default_only"],
+                                                         st["success_tight_only"])
         if v:
             out.append({"contact_angles_rad": {"endeffector": th_e, "substrate": th_s},
                         "voltage_V": volts, "steps": v})
@@ -305,6 +316,12 @@ def _p(st: dict) -> str:
     return f"{st['mean']:.2f} [{lo:.2f}, {hi:.2f}]"
 
 
+def _paired(st: dict) -> str:
+    """The paired test's cell: p (members succeeding at the rtol only / at the tight only)."""
+    return (f"{st['paired_test_p']:.2g} ({st['success_default_only']}/"
+            f"{st['success_tight_only']})")
+
+
 def markdown(cell_list: list[dict], steps, conv: dict | None, command: str,
              pert: dict | None = None, pert_is_results: bool = False) -> str:
     """The report's tables (pert_is_results: the success table is the perturbation table's,
@@ -336,7 +353,9 @@ def markdown(cell_list: list[dict], steps, conv: dict | None, command: str,
     if conv is not None:
         lines += ["", f"Convergence: the same members at each rtol and at rtol "
                   f"{conv['rtol_tight']:g}: members with the same outcome (and the phases, rad, "
-                  "of those that differ), and both success intervals:", ""]
+                  "of those that differ), both success intervals, and the paired test of the "
+                  "two success probabilities (exact McNemar: its p-value, and the members "
+                  "succeeding at the rtol only / at the tight one only):", ""]
         ref = conv.get("reference_sha256")
         notes = [f"- `{tab['path']}`: only {', '.join(tab['steps'])} compared"
                  + (" (swept from another version of the scene)"
@@ -344,8 +363,8 @@ def markdown(cell_list: list[dict], steps, conv: dict | None, command: str,
                  for tab in conv.get("tables", []) if len(tab["steps"]) < len(steps)]
         lines += [*notes, *([""] if notes else []),
                   "| rtol | θ finger, θ substrate (rad) | V | step | same outcome | at rtol "
-                  f"| at {conv['rtol_tight']:g} | intervals overlap |",
-                  "|---|---|---|---|---|---|---|---|"]
+                  f"| at {conv['rtol_tight']:g} | intervals overlap | paired test p |",
+                  "|---|---|---|---|---|---|---|---|---|"]
         for comp in conv["comparisons"]:
             for c in comp["cells"]:
                 a = c["contact_angles_rad"]
@@ -361,7 +380,8 @@ def markdown(cell_list: list[dict], steps, conv: dict | None, command: str,
                                  f"{a['substrate']:g} | {c['voltage_V']:g} | {name} | "
                                  f"{st['same']}/{st['n']}{f' (differ: {differ})' if differ else ''}"
                                  f" | {_p(st['default'])} | {_p(st['tight'])} | "
-                                 f"{'yes' if st['intervals_overlap'] else 'NO'} |")
+                                 f"{'yes' if st['intervals_overlap'] else 'NO'} | "
+                                 f"{_paired(st)} |")
         if pert is not None:
             lines += ["", f"Marks on the differing phases, from the perturbation table "
                       f"(`{pert['path']}`, offsets up to {largest_offset_rad(pert):.1e} rad) at "

@@ -11,6 +11,7 @@ from micro_osc_sim.analysis.ensemble import (
     ensemble_items,
     mean_ci,
     member_phases,
+    paired_proportion_test,
     proportion_ci,
     run_member,
     summarize,
@@ -161,3 +162,17 @@ def test_a_paper_member_row_is_si_and_the_findings_scale_it():
     assert summ["free_amplitude_laser_um"]["5"]["mean"] == row["free_amplitude_laser_m"] * 1e6
     assert summ["max_compression_nm"]["5"]["mean"] == row["max_compression_m"] * 1e9
     assert summ["period_change_us"]["5"]["mean"] == row["period_change_s"] * 1e6
+
+
+@pytest.mark.parametrize("b,c", [(0, 0), (3, 0), (0, 5), (2, 7), (6, 6), (1, 11)])
+def test_paired_proportion_test_is_the_exact_mcnemar_test(b, c):
+    # by hand: two-sided, twice the smaller tail of Binomial(b + c, 1/2), at most 1
+    n = b + c
+    tail = sum(math.comb(n, i) for i in range(min(b, c) + 1)) / 2 ** n if n else 0.5
+    assert paired_proportion_test(b, c) == pytest.approx(min(1.0, 2 * tail), rel=1e-12)
+    assert paired_proportion_test(b, c) == paired_proportion_test(c, b)
+
+
+def test_paired_proportion_test_refuses_negative_counts():
+    with pytest.raises(ValueError, match="b = -1"):
+        paired_proportion_test(-1, 2)

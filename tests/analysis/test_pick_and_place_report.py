@@ -69,6 +69,9 @@ def test_convergence_compares_members_per_cell_over_several_tables(tmp_path):
     assert (st["same"], st["n"], st["differ_phases_rad"]) == (3, 4, [1.5])
     assert (st["k_default"], st["k_tight"]) == (2, 1)
     assert st["intervals_overlap"] and not st["agrees"]  # one member differs: not converged
+    # the paired test: one member succeeds at the default only, none at the tight only
+    assert (st["success_default_only"], st["success_tight_only"]) == (1, 0)
+    assert st["paired_test_p"] == 1.0  # 2 x P(X <= 0 | n = 1) = 1
 
 
 def test_a_table_with_one_tolerance_is_refused(tmp_path):
@@ -96,7 +99,8 @@ def test_report_and_command_write_the_tables(tmp_path, capsys):
     assert main(["pick-and-place", str(t), "--convergence", str(c),
                  "--out", str(tmp_path / "out2")]) == 0
     md = (tmp_path / "out2" / "pick_and_place.md").read_text()
-    assert "| 1e-06 | 0, 0 | 5 | pick | 4/4 | 1.00 [0.51, 1.00] | 1.00 [0.51, 1.00] | yes |" in md
+    assert ("| 1e-06 | 0, 0 | 5 | pick | 4/4 | 1.00 [0.51, 1.00] | 1.00 [0.51, 1.00] | yes | "
+            "1 (0/0) |") in md
     # The same table twice: its members would count twice.
     assert main(["pick-and-place", str(t), "--convergence", str(c), "--convergence", str(c),
                  "--out", str(tmp_path / "out3")]) != 0
@@ -104,6 +108,24 @@ def test_report_and_command_write_the_tables(tmp_path, capsys):
     assert main(["pick-and-place", str(tmp_path / "missing.parquet"),
                  "--out", str(tmp_path / "o3")]) != 0
     assert "no such file" in capsys.readouterr().err
+
+
+def test_the_paired_test_sees_a_one_sided_difference_the_intervals_miss(tmp_path):
+    """32 members: 12 succeed at both tolerances, 8 at the default only, 12 at neither.
+    The Wilson intervals of 20/32 and 12/32 overlap; the paired test does not: p = 2 / 2^8."""
+    phases = [0.1 + 0.19 * k for k in range(32)]
+    rows = ([_row(0.0, 20.0, p, "picked" if k < 20 else "dropped", 1e-6)
+             for k, p in enumerate(phases)]
+            + [_row(0.0, 20.0, p, "picked" if k < 12 else "dropped", 1e-8)
+               for k, p in enumerate(phases)])
+    t = _table(tmp_path / "c", rows)
+    st = convergence(t)["comparisons"][0]["cells"][0]["steps"]["pick"]
+    assert (st["success_default_only"], st["success_tight_only"]) == (8, 0)
+    assert st["paired_test_p"] == pytest.approx(2 / 2 ** 8, rel=1e-12)
+    assert st["intervals_overlap"] and not st["agrees"]
+    assert main(["pick-and-place", str(t), "--convergence", str(t),
+                 "--out", str(tmp_path / "o")]) == 0
+    assert "| yes | 0.0078 (8/0) |" in (tmp_path / "o" / "pick_and_place.md").read_text()
 
 
 def _place_table(d, rows, sha):
