@@ -318,7 +318,7 @@ def _p(st: dict) -> str:
 
 def _paired(st: dict) -> str:
     """The paired test's cell: p (members succeeding at the rtol only / at the tight only)."""
-    return (f"{st['paired_test_p']:.2g} ({st['success_default_only']}/"
+    return (f"{st['paired_test_p']:.3g} ({st['success_default_only']}/"
             f"{st['success_tight_only']})")
 
 

@@ -7,6 +7,7 @@ must be rerun, docs/pick_and_place.md says so) are listed and checked to still l
 from __future__ import annotations
 
 import shlex
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -15,9 +16,17 @@ from micro_osc_sim.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 REPORTS = sorted((ROOT / "docs" / "pick_and_place").glob("**/pick_and_place.md"))
-# Reports whose tables are not in the repository (sweeps/results/ is not tracked and their
-# tables were made before tables were committed).
+# Reports whose tables are not in the repository (sweeps/results/*/ is ignored; a table is
+# committed with `git add -f`, and these were made before tables were committed).
 TABLES_NOT_COMMITTED = {"docs/pick_and_place", "docs/pick_and_place/boundary_members"}
+
+
+def _tracked(path: Path) -> bool:
+    """Whether git tracks path: what a fresh clone has (a table on this disk only, made by a
+    local sweep, is not)."""
+    r = subprocess.run(["git", "ls-files", "--error-unmatch", str(path.relative_to(ROOT))],
+                       cwd=ROOT, capture_output=True, text=True)
+    return r.returncode == 0
 
 
 def _command(md: Path) -> list[str]:
@@ -41,11 +50,11 @@ def test_a_committed_report_is_what_its_command_gives(md, tmp_path, monkeypatch,
     assert argv[argv.index("--out") + 1] == here  # the command writes this report
     tables = _tables(argv)
     if here in TABLES_NOT_COMMITTED:
-        assert not all(t.is_file() for t in tables), (
-            f"{here}: its tables are here now: take it off TABLES_NOT_COMMITTED")
+        assert not all(_tracked(t) for t in tables), (
+            f"{here}: its tables are committed now: take it off TABLES_NOT_COMMITTED")
         return
-    missing = [str(t.relative_to(ROOT)) for t in tables if not t.is_file()]
-    assert not missing, f"{here}: its tables are not committed: {missing}"
+    missing = [str(t.relative_to(ROOT)) for t in tables if not _tracked(t)]
+    assert not missing, f"{here}: its tables are not committed (git add -f): {missing}"
     monkeypatch.chdir(ROOT)  # the command's paths are relative to the repository
     out = tmp_path / "out"
     argv[argv.index("--out") + 1] = str(out)

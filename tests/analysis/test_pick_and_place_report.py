@@ -125,7 +125,7 @@ def test_the_paired_test_sees_a_one_sided_difference_the_intervals_miss(tmp_path
     assert st["intervals_overlap"] and not st["agrees"]
     assert main(["pick-and-place", str(t), "--convergence", str(t),
                  "--out", str(tmp_path / "o")]) == 0
-    assert "| yes | 0.0078 (8/0) |" in (tmp_path / "o" / "pick_and_place.md").read_text()
+    assert "| yes | 0.00781 (8/0) |" in (tmp_path / "o" / "pick_and_place.md").read_text()
 
 
 def _place_table(d, rows, sha):
