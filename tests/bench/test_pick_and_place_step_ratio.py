@@ -46,3 +46,13 @@ def test_ratios_pair_each_member_at_both_tolerances(tmp_path, capsys):
     only = _table(tmp_path / "b", [_row(0.5, 1e-6, 100, 1.0)])
     assert mod.main([str(only)]) == 1
     assert "no member at both rtol" in capsys.readouterr().err
+
+
+def test_pooled_tables_pair_a_member_across_sweeps(tmp_path, capsys):
+    mod = _load()
+    a = _table(tmp_path / "a", [_row(0.5, 1e-8, 300, 4.0), _row(1.5, 1e-8, 400, 4.0)])
+    b = _table(tmp_path / "b", [_row(0.5, 1e-9, 510, 6.0)])
+    assert mod.ratios([a, b], 1e-8, 1e-9) == ([1.7], [1.5])
+    assert mod.main([str(a), str(b), "--default", "1e-8", "--tight", "1e-9"]) == 1  # apart: none
+    assert mod.main(["--pool", str(a), str(b), "--default", "1e-8", "--tight", "1e-9"]) == 0
+    assert "1 members, steps ratio median 1.70 (range 1.70-1.70)" in capsys.readouterr().out
